@@ -1,0 +1,112 @@
+// Shared declarations for every SPH pass: the parameter block, the equation of state, the
+// minimum-image separation and the neighbour-cell lookup. Mirrors src/model (params, eos)
+// and src/solver/cpu/neighbors.rs. Prepended, together with one kernel_*.wgsl file, to each
+// pass's source by src/solver/gpu/shaders.rs.
+
+struct Params {
+    n_fluid: u32,
+    n_wall: u32,
+    n_cells: u32,
+    no_slip: u32,
+    dims: vec4<u32>,
+    periodic: vec4<u32>,
+    off_lo: vec4<i32>,
+    off_hi: vec4<i32>,
+    grid_origin: vec4<f32>,
+    cell_size: vec4<f32>,
+    domain_min: vec4<f32>,
+    domain_max: vec4<f32>,
+    domain_len: vec4<f32>,
+    gravity: vec4<f32>,
+    front_dir: vec4<f32>,
+    h: f32,
+    kernel_norm: f32,
+    mass: f32,
+    volume0: f32,
+    rho0: f32,
+    eos_b: f32,
+    gamma: f32,
+    c0: f32,
+    mu: f32,
+    alpha: f32,
+    cfl: f32,
+    max_speed: f32,
+    nu: f32,
+    wall_thickness: f32,
+    clamp_negative: u32,
+    support2: f32,
+}
+
+// Wall particle state written by wall_pressure.wgsl: ghost velocity and pressure in
+// `vel_p`, density in `rho.x`.
+struct WallState {
+    vel_p: vec4<f32>,
+    rho: vec4<f32>,
+}
+
+// The step clock, kept on the GPU so a batch of steps needs no readback. The CPU sets
+// `remaining` (time to the next sample) before a batch; reduce_finish.wgsl picks each dt.
+// Mirrors the Advance struct in src/solver/mod.rs.
+struct Clock {
+    remaining: f32,
+    elapsed: f32,
+    dt: f32,
+    last_dt: f32,
+    steps: u32,
+    fail_code: u32,
+    fail_id: u32,
+    fail_steps: u32,
+}
+
+@group(0) @binding(0) var<uniform> P: Params;
+
+const WG: u32 = 64u;
+
+// Linear invocation index under the 2-D dispatch convention of gpu/context.rs.
+fn linear_index(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
+    return gid.x + gid.y * nwg.x * WG;
+}
+
+fn tait_pressure(rho: f32) -> f32 {
+    var p = P.eos_b * (pow(rho / P.rho0, P.gamma) - 1.0);
+    if (P.clamp_negative != 0u) {
+        p = max(p, 0.0);
+    }
+    return p;
+}
+
+fn tait_density(p: f32) -> f32 {
+    return P.rho0 * pow(max(p / P.eos_b + 1.0, 0.0), 1.0 / P.gamma);
+}
+
+// x_i - x_j with the minimum-image convention on periodic axes.
+fn separation(xi: vec3<f32>, xj: vec3<f32>) -> vec3<f32> {
+    var d = xi - xj;
+    let L = P.domain_len.xyz;
+    if (P.periodic.x != 0u) { d.x -= L.x * round(d.x / L.x); }
+    if (P.periodic.y != 0u) { d.y -= L.y * round(d.y / L.y); }
+    if (P.periodic.z != 0u) { d.z -= L.z * round(d.z / L.z); }
+    return d;
+}
+
+// Cell coordinates of a position, clamped into the grid.
+fn cell_coord(x: vec3<f32>) -> vec3<i32> {
+    let hi = vec3<f32>(P.dims.xyz) - 1.0;
+    let c = clamp(floor((x - P.grid_origin.xyz) / P.cell_size.xyz), vec3<f32>(0.0), hi);
+    return vec3<i32>(c);
+}
+
+fn cell_key(x: vec3<f32>) -> u32 {
+    let c = vec3<u32>(cell_coord(x));
+    return (c.z * P.dims.y + c.y) * P.dims.x + c.x;
+}
+
+// Linear index of the neighbour cell at offset o from c, or -1 outside a walled axis.
+fn neighbor_cell(c: vec3<i32>, o: vec3<i32>) -> i32 {
+    let n = vec3<i32>(P.dims.xyz);
+    var v = c + o;
+    if (P.periodic.x != 0u) { v.x = (v.x + n.x) % n.x; } else if (v.x < 0 || v.x >= n.x) { return -1; }
+    if (P.periodic.y != 0u) { v.y = (v.y + n.y) % n.y; } else if (v.y < 0 || v.y >= n.y) { return -1; }
+    if (P.periodic.z != 0u) { v.z = (v.z + n.z) % n.z; } else if (v.z < 0 || v.z >= n.z) { return -1; }
+    return (v.z * n.y + v.y) * n.x + v.x;
+}

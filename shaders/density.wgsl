@@ -1,0 +1,38 @@
+// Number-density summation and Tait pressure (mirrors src/solver/cpu/density.rs):
+// sigma_i = sum_j W_ij over fluid and wall neighbours, rho_i = m sigma_i, V_i = 1/sigma_i.
+@group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> cells: array<u32>;
+@group(0) @binding(3) var<storage, read> wall_pos: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> wall_cells: array<u32>;
+// (sigma, rho, p, 0)
+@group(0) @binding(5) var<storage, read_write> dens: array<vec4<f32>>;
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = linear_index(gid, nwg);
+    if (i >= P.n_fluid) { return; }
+    let xi = pos[i].xyz;
+    let ci = cell_coord(xi);
+    var sum = 0.0;
+    for (var oz = P.off_lo.z; oz <= P.off_hi.z; oz++) {
+        for (var oy = P.off_lo.y; oy <= P.off_hi.y; oy++) {
+            for (var ox = P.off_lo.x; ox <= P.off_hi.x; ox++) {
+                let c = neighbor_cell(ci, vec3<i32>(ox, oy, oz));
+                if (c < 0) { continue; }
+                let cu = u32(c);
+                for (var j = cells[2u * cu]; j < cells[2u * cu + 1u]; j++) {
+                    let d = separation(xi, pos[j].xyz);
+                    let r2 = dot(d, d);
+                    if (r2 < P.support2) { sum += kernel_w(sqrt(r2)); }
+                }
+                for (var j = wall_cells[2u * cu]; j < wall_cells[2u * cu + 1u]; j++) {
+                    let d = separation(xi, wall_pos[j].xyz);
+                    let r2 = dot(d, d);
+                    if (r2 < P.support2) { sum += kernel_w(sqrt(r2)); }
+                }
+            }
+        }
+    }
+    let rho = P.mass * sum;
+    dens[i] = vec4<f32>(sum, rho, tait_pressure(rho), 0.0);
+}

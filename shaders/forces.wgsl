@@ -1,0 +1,78 @@
+// Fluid accelerations (mirrors src/solver/cpu/forces.rs): interface-robust pressure force
+// (Hu & Adams 2006), Morris laminar viscosity, optional Monaghan artificial viscosity,
+// gravity. Walls take part with their Adami pressure and, for no-slip, ghost velocity.
+@group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> dens: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> cells: array<u32>;
+@group(0) @binding(5) var<storage, read> wall_pos: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> wall: array<WallState>;
+@group(0) @binding(7) var<storage, read> wall_cells: array<u32>;
+@group(0) @binding(8) var<storage, read_write> acc: array<vec4<f32>>;
+
+struct Side {
+    v: f32,     // volume
+    rho: f32,
+    p: f32,
+    u: vec3<f32>, // velocity
+}
+
+// Contribution of one pair to m_i a_i (mirrors pair_force).
+fn pair_force(dw: f32, d: vec3<f32>, r: f32, a: Side, b: Side, viscous: bool) -> vec3<f32> {
+    if (r <= 0.0) { return vec3<f32>(0.0); }
+    let e = d / r;
+    let p_ij = (b.rho * a.p + a.rho * b.p) / (a.rho + b.rho);
+    var f = -(a.v * a.v + b.v * b.v) * p_ij * dw * e;
+    if (viscous) {
+        let v = a.u - b.u;
+        let denom = r * r + 0.01 * P.h * P.h;
+        f += a.v * b.v * 2.0 * P.mu * (r * dw) / denom * v;
+        let vx = dot(v, d);
+        if (P.alpha > 0.0 && vx < 0.0) {
+            let mu_ij = P.h * vx / denom;
+            let pi_ij = -P.alpha * P.c0 * mu_ij / (0.5 * (a.rho + b.rho));
+            f += -(a.rho * a.v) * (b.rho * b.v) * pi_ij * dw * e;
+        }
+    }
+    return f;
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = linear_index(gid, nwg);
+    if (i >= P.n_fluid) { return; }
+    let xi = pos[i].xyz;
+    let di = dens[i];
+    let me = Side(1.0 / di.x, di.y, di.z, vel[i].xyz);
+    let wall_viscous = P.no_slip != 0u;
+    let ci = cell_coord(xi);
+    var f = vec3<f32>(0.0);
+    for (var oz = P.off_lo.z; oz <= P.off_hi.z; oz++) {
+        for (var oy = P.off_lo.y; oy <= P.off_hi.y; oy++) {
+            for (var ox = P.off_lo.x; ox <= P.off_hi.x; ox++) {
+                let c = neighbor_cell(ci, vec3<i32>(ox, oy, oz));
+                if (c < 0) { continue; }
+                let cu = u32(c);
+                for (var j = cells[2u * cu]; j < cells[2u * cu + 1u]; j++) {
+                    let d = separation(xi, pos[j].xyz);
+                    let r2 = dot(d, d);
+                    if (r2 < P.support2) {
+                        let r = sqrt(r2);
+                        let dj = dens[j];
+                        f += pair_force(kernel_dw(r), d, r, me, Side(1.0 / dj.x, dj.y, dj.z, vel[j].xyz), true);
+                    }
+                }
+                for (var w = wall_cells[2u * cu]; w < wall_cells[2u * cu + 1u]; w++) {
+                    let d = separation(xi, wall_pos[w].xyz);
+                    let r2 = dot(d, d);
+                    if (r2 < P.support2) {
+                        let r = sqrt(r2);
+                        let s = wall[w];
+                        f += pair_force(kernel_dw(r), d, r, me, Side(P.volume0, s.rho.x, s.vel_p.w, s.vel_p.xyz), wall_viscous);
+                    }
+                }
+            }
+        }
+    }
+    acc[i] = vec4<f32>(f / P.mass + P.gravity.xyz, 0.0);
+}

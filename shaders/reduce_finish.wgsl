@@ -1,0 +1,71 @@
+// Second reduction level: one workgroup folds the partials in a fixed order, then either
+// only stores the result (`finish_diag`, for diagnostics) or also advances the GPU clock
+// (`finish_step`): trips the divergence guard, or picks dt = min(stability limit, time left
+// to the next sample). Mirrors CpuSolver::step and Params::dt_limit.
+@group(0) @binding(1) var<storage, read> partials: array<Partial>;
+@group(0) @binding(2) var<storage, read_write> result: array<Partial>;
+@group(0) @binding(3) var<storage, read_write> clock: Clock;
+
+var<workgroup> sh: array<Partial, 256>;
+
+fn fold(t: u32) {
+    let n = (P.n_fluid + RG - 1u) / RG;
+    var acc = empty();
+    for (var k = t; k < n; k += RG) {
+        acc = combine(acc, partials[k]);
+    }
+    sh[t] = acc;
+    workgroupBarrier();
+    for (var stride = RG / 2u; stride > 0u; stride = stride / 2u) {
+        if (t < stride) {
+            sh[t] = combine(sh[t], sh[t + stride]);
+        }
+        workgroupBarrier();
+    }
+}
+
+fn dt_limit(speed: f32, accel: f32) -> f32 {
+    var dt = P.cfl * P.h / (P.c0 + speed);
+    if (accel > 0.0) { dt = min(dt, 0.25 * sqrt(P.h / accel)); }
+    if (P.nu > 0.0) { dt = min(dt, 0.125 * P.h * P.h / P.nu); }
+    return dt;
+}
+
+// Remaining time split into equal steps no larger than `limit` (Params::next_dt).
+fn next_dt(remaining: f32, limit: f32) -> f32 {
+    if (remaining <= 0.0) { return 0.0; }
+    return remaining / max(ceil(remaining / limit), 1.0);
+}
+
+@compute @workgroup_size(256)
+fn finish_diag(@builtin(local_invocation_index) t: u32) {
+    fold(t);
+    if (t == 0u) { result[0] = sh[0]; }
+}
+
+@compute @workgroup_size(256)
+fn finish_step(@builtin(local_invocation_index) t: u32) {
+    fold(t);
+    if (t != 0u) { return; }
+    let r = sh[0];
+    result[0] = r;
+    var c = clock;
+    var dt = 0.0;
+    if (c.fail_code == 0u) {
+        if (r.bad_code != 0u) {
+            c.fail_code = r.bad_code;
+            c.fail_id = r.bad_id;
+            c.fail_steps = c.steps;
+        } else if (c.remaining > 0.0) {
+            dt = next_dt(c.remaining, dt_limit(r.speed_max, r.accel_max));
+        }
+    }
+    c.dt = dt;
+    if (dt > 0.0) {
+        c.remaining = c.remaining - dt;
+        c.elapsed = c.elapsed + dt;
+        c.steps = c.steps + 1u;
+        c.last_dt = dt;
+    }
+    clock = c;
+}

@@ -1,0 +1,71 @@
+// Per-workgroup partial reduction of the fluid state (mirrors src/solver/cpu/reduce.rs):
+// sums of mass, kinetic and potential energy and compression; maxima of compression, speed,
+// acceleration and front; the lowest id failing the divergence guard. A fixed binary tree
+// in workgroup memory: the result does not depend on scheduling.
+@group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> acc: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> dens: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> ids: array<u32>;
+@group(0) @binding(6) var<storage, read_write> partials: array<Partial>;
+
+var<workgroup> sh: array<Partial, 256>;
+
+@compute @workgroup_size(256)
+fn main(
+    @builtin(local_invocation_index) t: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+) {
+    let block = wid.x + wid.y * nwg.x;
+    let i = block * RG + t;
+    var me = empty();
+    if (i < P.n_fluid) {
+        let x = pos[i].xyz;
+        let v = vel[i].xyz;
+        let a = acc[i].xyz;
+        let rho = dens[i].y;
+        let v2 = dot(v, v);
+        let speed = sqrt(v2);
+        let compression = max(rho / P.rho0 - 1.0, 0.0);
+        me.mass = P.mass;
+        me.kinetic = 0.5 * P.mass * v2;
+        me.potential = -P.mass * dot(P.gravity.xyz, x);
+        me.compression_sum = compression;
+        me.compression_max = compression;
+        me.speed_max = speed;
+        me.accel_max = length(a);
+        me.front_max = dot(x, P.front_dir.xyz);
+        let finite = is_finite(x.x) && is_finite(x.y) && is_finite(x.z)
+            && is_finite(v.x) && is_finite(v.y) && is_finite(v.z)
+            && is_finite(a.x) && is_finite(a.y) && is_finite(a.z);
+        var code = 0u;
+        if (!finite) {
+            code = 1u;
+        } else if (speed > P.max_speed) {
+            code = 2u;
+        } else {
+            let lo = P.domain_min.xyz - vec3<f32>(P.wall_thickness);
+            let hi = P.domain_max.xyz + vec3<f32>(P.wall_thickness);
+            let out_x = P.periodic.x == 0u && (x.x < lo.x || x.x > hi.x);
+            let out_y = P.periodic.y == 0u && (x.y < lo.y || x.y > hi.y);
+            let out_z = P.periodic.z == 0u && (x.z < lo.z || x.z > hi.z);
+            if (out_x || out_y || out_z) { code = 3u; }
+        }
+        if (code != 0u) {
+            me.bad_id = ids[i];
+            me.bad_code = code;
+        }
+    }
+    sh[t] = me;
+    workgroupBarrier();
+    for (var stride = RG / 2u; stride > 0u; stride = stride / 2u) {
+        if (t < stride) {
+            sh[t] = combine(sh[t], sh[t + stride]);
+        }
+        workgroupBarrier();
+    }
+    if (t == 0u && block * RG < P.n_fluid) {
+        partials[block] = sh[0];
+    }
+}

@@ -1,0 +1,53 @@
+// The reduction record shared by reduce_partials.wgsl and reduce_finish.wgsl (mirrors
+// src/solver/reduction.rs). Prepended to both.
+
+struct Partial {
+    mass: f32,
+    kinetic: f32,
+    potential: f32,
+    compression_sum: f32,
+    compression_max: f32,
+    speed_max: f32,
+    accel_max: f32,
+    front_max: f32,
+    bad_id: u32,
+    bad_code: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+const RG: u32 = 256u;
+const NONE: u32 = 0xffffffffu;
+
+fn is_finite(x: f32) -> bool {
+    // NaN fails every comparison; infinities exceed the largest finite f32.
+    return abs(x) <= 3.4028234e38;
+}
+
+fn combine(a: Partial, b: Partial) -> Partial {
+    var r: Partial;
+    r.mass = a.mass + b.mass;
+    r.kinetic = a.kinetic + b.kinetic;
+    r.potential = a.potential + b.potential;
+    r.compression_sum = a.compression_sum + b.compression_sum;
+    r.compression_max = max(a.compression_max, b.compression_max);
+    r.speed_max = max(a.speed_max, b.speed_max);
+    r.accel_max = max(a.accel_max, b.accel_max);
+    r.front_max = max(a.front_max, b.front_max);
+    if (b.bad_id < a.bad_id) {
+        r.bad_id = b.bad_id;
+        r.bad_code = b.bad_code;
+    } else {
+        r.bad_id = a.bad_id;
+        r.bad_code = a.bad_code;
+    }
+    return r;
+}
+
+fn empty() -> Partial {
+    var e: Partial;
+    e.front_max = -3.4028234e38;
+    e.bad_id = NONE;
+    return e;
+}
+

@@ -1,0 +1,50 @@
+// Wall pressure, density and ghost velocity from the fluid (mirrors
+// src/solver/cpu/wall_pressure.rs; Adami, Hu & Adams 2012, eq. 27-28, static walls).
+@group(0) @binding(1) var<storage, read> wall_pos: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> dens: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> cells: array<u32>;
+@group(0) @binding(6) var<storage, read_write> wall: array<WallState>;
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let w = linear_index(gid, nwg);
+    if (w >= P.n_wall) { return; }
+    let xw = wall_pos[w].xyz;
+    let cw = cell_coord(xw);
+    var sw = 0.0;
+    var spw = 0.0;
+    var srw = vec3<f32>(0.0);
+    var sv = vec3<f32>(0.0);
+    for (var oz = P.off_lo.z; oz <= P.off_hi.z; oz++) {
+        for (var oy = P.off_lo.y; oy <= P.off_hi.y; oy++) {
+            for (var ox = P.off_lo.x; ox <= P.off_hi.x; ox++) {
+                let c = neighbor_cell(cw, vec3<i32>(ox, oy, oz));
+                if (c < 0) { continue; }
+                let cu = u32(c);
+                for (var f = cells[2u * cu]; f < cells[2u * cu + 1u]; f++) {
+                    let d = separation(xw, pos[f].xyz);
+                    let r2 = dot(d, d);
+                    if (r2 < P.support2) {
+                        let wk = kernel_w(sqrt(r2));
+                        let df = dens[f];
+                        sw += wk;
+                        spw += df.z * wk;
+                        srw += df.y * d * wk;
+                        sv += vel[f].xyz * wk;
+                    }
+                }
+            }
+        }
+    }
+    if (sw > 0.0) {
+        var p = (spw + dot(P.gravity.xyz, srw)) / sw;
+        if (P.clamp_negative != 0u) { p = max(p, 0.0); }
+        wall[w].vel_p = vec4<f32>(-sv / sw, p);
+        wall[w].rho = vec4<f32>(tait_density(p), 0.0, 0.0, 0.0);
+    } else {
+        wall[w].vel_p = vec4<f32>(0.0);
+        wall[w].rho = vec4<f32>(P.rho0, 0.0, 0.0, 0.0);
+    }
+}

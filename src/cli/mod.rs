@@ -1,0 +1,103 @@
+//! The command-line interface (DESIGN.md section 3). Every failure becomes one line on
+//! stderr and the documented exit status; nothing here panics on bad input.
+
+mod progress;
+mod simulate;
+
+use crate::Result;
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// SPH simulation of snow avalanches on the GPU, recorded as reproducible MCAP logs.
+#[derive(Parser, Debug)]
+#[command(name = "powder", version, about, long_about = None)]
+#[command(after_help = "Exit status: 0 success; 1 diverged run or failed check; 2 unusable input \
+(bad scene, unreadable log, no GPU); 130 interrupted (the log is finished).")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a scene and record it as an MCAP log.
+    Simulate(SimulateArgs),
+    /// Summarise a log: channels, run facts, final and extreme diagnostics, drift.
+    Inspect(InspectArgs),
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BackendKind {
+    /// wgpu compute shaders (f32); any Vulkan/Metal/DX12 adapter, or Mesa lavapipe.
+    Gpu,
+    /// The CPU reference solver (f64, rayon).
+    Cpu,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct SimulateArgs {
+    /// Scene file (TOML), e.g. examples/dam_break.toml.
+    pub scene: PathBuf,
+    /// Output log (MCAP).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Simulated time to run [s] (overrides output.end_time).
+    #[arg(long, value_name = "SECONDS")]
+    pub until: Option<f64>,
+    /// Rescale the resolution to about N fluid particles.
+    #[arg(long, value_name = "N")]
+    pub particles: Option<u64>,
+    /// Solver backend.
+    #[arg(long, value_enum, default_value = "gpu")]
+    pub backend: BackendKind,
+    /// Interval between particle frames [s] (overrides output.frame_every).
+    #[arg(long, value_name = "SECONDS")]
+    pub frame_every: Option<f64>,
+    /// No progress bar, no summary line.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct InspectArgs {
+    /// Log file (MCAP) written by `powder simulate`.
+    pub log: PathBuf,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write every diagnostics sample as CSV to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+}
+
+/// Parses the command line and runs it; returns the process exit status.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    match run(cli) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("powder: {e}");
+            e.exit_code()
+        }
+    }
+}
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Simulate(a) => simulate::run(&a),
+        Command::Inspect(a) => crate::inspect::run(&a.log, a.json, a.csv.as_deref()),
+    }
+}
+
+/// The command line as recorded in logs: arguments after the program name, so the same
+/// command gives the same bytes wherever the binary lives.
+pub(crate) fn command_line() -> String {
+    std::env::args().skip(1).collect::<Vec<_>>().join(" ")
+}

@@ -1,0 +1,116 @@
+//! `powder simulate SCENE -o OUT.mcap`: scene -> model -> solver -> record.
+
+use super::progress::Bar;
+use super::{BackendKind, SimulateArgs};
+use crate::record::LogWriter;
+use crate::scene::{self, resolve::Overrides};
+use crate::solver::{Backend, BackendInfo, cpu::CpuSolver, driver, gpu::GpuContext, gpu::GpuSolver};
+use crate::{Error, Result};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+pub fn run(args: &SimulateArgs) -> Result<()> {
+    let file = scene::load(&args.scene)?;
+    let ov = Overrides { particles: args.particles, until: args.until, frame_every: args.frame_every };
+    let res = scene::resolve(&file.scene, &ov).map_err(|e| match e {
+        Error::Input(m) => Error::Input(format!("{}: {m}", args.scene.display())),
+        other => other,
+    })?;
+    let resolved_json = res.to_json();
+
+    let mut backend: Box<dyn Backend> = match args.backend {
+        BackendKind::Cpu => Box::new(CpuSolver::new(&res)),
+        BackendKind::Gpu => Box::new(GpuSolver::new(GpuContext::new()?, &res)?),
+    };
+    let info = backend.info();
+    let meta = run_metadata(&file.name, &resolved_json, &info, &res);
+    let log = LogWriter::create(&args.output, &meta, &file.name, &file.bytes, &resolved_json)?;
+
+    let interrupt = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupt.clone();
+        // A second handler cannot be installed in one process; that only happens in tests
+        // that call `run` twice, where SIGINT is not used.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
+    let bar = Bar::new(res.end_time, res.fluid_particles, args.quiet);
+    let started = std::time::Instant::now();
+    let result = driver::run(backend.as_mut(), &res, log, &bar, &interrupt);
+    bar.finish();
+    let summary = result?;
+    if !args.quiet {
+        let secs = started.elapsed().as_secs_f64();
+        let rate = summary.steps as f64 * res.fluid_particles as f64 / secs.max(1e-9);
+        eprintln!(
+            "powder: {} fluid + {} wall particles, {} steps to t = {:.4} s in {secs:.1} s ({rate:.3e} particle-steps/s, {}), {} frames -> {}",
+            res.fluid_particles,
+            res.wall_particles,
+            summary.steps,
+            summary.t,
+            info.adapter,
+            summary.frames,
+            args.output.display()
+        );
+    }
+    Ok(())
+}
+
+/// The `powder.run` metadata record. Only `created` is wall-clock, and it honours
+/// SOURCE_DATE_EPOCH so reproducible runs give identical bytes.
+fn run_metadata(scene_name: &str, resolved_json: &str, info: &BackendInfo, res: &scene::Resolved) -> BTreeMap<String, String> {
+    let hash = Sha256::digest(resolved_json.as_bytes());
+    let hash: String = hash.iter().map(|b| format!("{b:02x}")).collect();
+    let created = std::env::var("SOURCE_DATE_EPOCH")
+        .ok()
+        .and_then(|s| s.trim().parse::<i64>().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs() as i64).unwrap_or(0)
+        });
+    let mut m = BTreeMap::new();
+    let mut put = |k: &str, v: String| {
+        m.insert(k.to_string(), v);
+    };
+    put("powder_version", env!("CARGO_PKG_VERSION").to_string());
+    put("git_commit", env!("POWDER_GIT_COMMIT").to_string());
+    put("command_line", super::command_line());
+    put("scene_file", scene_name.to_string());
+    put("scene_name", res.scene.name.clone());
+    put("scene_hash", hash);
+    put("backend", info.name.clone());
+    put("adapter", info.adapter.clone());
+    put("driver", info.driver.clone());
+    put("precision", info.precision.clone());
+    put("fluid_particles", res.fluid_particles.to_string());
+    put("boundary_particles", res.wall_particles.to_string());
+    put("particle_spacing", format!("{}", res.params.dx));
+    put("created", iso8601(created));
+    m
+}
+
+/// Seconds since the Unix epoch as an ISO 8601 UTC timestamp (civil-from-days, H. Hinnant).
+fn iso8601(secs: i64) -> String {
+    let days = secs.div_euclid(86_400);
+    let rem = secs.rem_euclid(86_400);
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem / 60 % 60, rem % 60)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn iso8601_known_dates() {
+        assert_eq!(super::iso8601(0), "1970-01-01T00:00:00Z");
+        assert_eq!(super::iso8601(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(super::iso8601(1_796_983_200), "2026-12-11T10:00:00Z");
+    }
+}

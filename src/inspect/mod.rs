@@ -1,0 +1,431 @@
+//! `powder inspect LOG.mcap [--json] [--csv FILE]`: what a log holds and how the run went.
+//!
+//! Reads only the summary, the metadata and attachments index, and the chunks holding
+//! `/diagnostics` (never the particle frames), so it is fast on logs of any size. On a log
+//! without summary (a killed run) it reports what the linear scan recovered, with a note.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+
+use serde_json::{Value, json};
+
+use crate::record::{ATTACHMENT_RESOLVED_SCENE, LogReader, METADATA_OUTCOME, METADATA_RUN};
+use crate::solver::Diagnostics;
+use crate::{Error, Result};
+
+/// Column names for the CSV, in struct order: the `required` list of the diagnostics schema,
+/// which a test keeps equal to the fields of [`Diagnostics`].
+pub fn diagnostics_columns() -> Vec<String> {
+    let schema: Value = serde_json::from_str(crate::record::DIAGNOSTICS_SCHEMA_JSON)
+        .expect("schemas/diagnostics.schema.json is valid JSON (checked by tests)");
+    schema["required"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|v| v.as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Where the largest value of one diagnostic occurred.
+fn extreme(diags: &[Diagnostics], f: impl Fn(&Diagnostics) -> f64, largest: bool) -> Value {
+    let mut best: Option<&Diagnostics> = None;
+    for d in diags {
+        let better = match best {
+            None => true,
+            Some(b) => {
+                if largest {
+                    f(d) > f(b)
+                } else {
+                    f(d) < f(b)
+                }
+            }
+        };
+        if better {
+            best = Some(d);
+        }
+    }
+    match best {
+        Some(d) => json!({ "value": f(d), "t": d.t, "step": d.step }),
+        None => Value::Null,
+    }
+}
+
+fn relative(first: f64, last: f64) -> Value {
+    if first != 0.0 && first.is_finite() && last.is_finite() {
+        json!((last - first) / first.abs())
+    } else {
+        Value::Null
+    }
+}
+
+/// Mass and energy drift between the first and last diagnostics sample.
+fn drift(diags: &[Diagnostics]) -> Value {
+    let (Some(a), Some(b)) = (diags.first(), diags.last()) else {
+        return Value::Null;
+    };
+    let e0 = a.kinetic_energy + a.potential_energy;
+    let e1 = b.kinetic_energy + b.potential_energy;
+    json!({
+        "from_t": a.t,
+        "to_t": b.t,
+        "mass_first": a.total_mass,
+        "mass_last": b.total_mass,
+        "mass_relative_change": relative(a.total_mass, b.total_mass),
+        "energy_first": e0,
+        "energy_last": e1,
+        "energy_change": e1 - e0,
+        "energy_relative_change": relative(e0, e1),
+    })
+}
+
+/// A `powder.run` value as a JSON number when it parses as one (particle counts).
+fn count(run: &BTreeMap<String, String>, key: &str) -> Value {
+    match run.get(key) {
+        Some(s) => s
+            .parse::<u64>()
+            .map(Value::from)
+            .unwrap_or_else(|_| Value::from(s.clone())),
+        None => Value::Null,
+    }
+}
+
+/// Builds the report as one JSON value; the text form is printed from it too, so both
+/// always say the same.
+pub fn report(reader: &LogReader, diags: &[Diagnostics]) -> Value {
+    let integrity = reader.integrity();
+    let run = reader.metadata(METADATA_RUN).unwrap_or_default();
+    let outcome = reader.metadata(METADATA_OUTCOME);
+    let channels: Vec<Value> = reader
+        .channels()
+        .iter()
+        .map(|c| {
+            json!({
+                "topic": c.topic,
+                "messages": c.message_count,
+                "schema": c.schema_name,
+                "schema_encoding": c.schema_encoding,
+                "message_encoding": c.message_encoding,
+            })
+        })
+        .collect();
+    let time_range = reader.time_range();
+    let scene_file = run.get("scene_file").cloned().or_else(|| {
+        reader
+            .attachment_names()
+            .into_iter()
+            .find(|n| n != ATTACHMENT_RESOLVED_SCENE)
+    });
+    let note = if integrity.summary {
+        Value::Null
+    } else {
+        let mut s = format!(
+            "no usable summary ({}); read by linear scan: {} complete chunks, {} messages, \
+             {} of {} bytes",
+            integrity
+                .no_summary_reason
+                .as_deref()
+                .unwrap_or("unknown reason"),
+            integrity.complete_chunks,
+            integrity.messages,
+            integrity.readable_bytes,
+            integrity.file_bytes
+        );
+        if let Some(why) = &integrity.stopped {
+            s.push_str(&format!("; scan stopped: {why}"));
+        }
+        Value::from(s)
+    };
+    let diag_cost = reader.last_read_cost();
+    json!({
+        "file": reader.path().display().to_string(),
+        "bytes": integrity.file_bytes,
+        "summary": integrity.summary,
+        "note": note,
+        "recovered": {
+            "complete_chunks": integrity.complete_chunks,
+            "messages": integrity.messages,
+            "readable_bytes": integrity.readable_bytes,
+            "stopped": integrity.stopped,
+        },
+        "channels": channels,
+        "time_range": time_range.map(|(a, b)| json!([a, b])),
+        "duration": time_range.map(|(a, b)| b - a),
+        "scene": {
+            "file": scene_file,
+            "hash": run.get("scene_hash"),
+        },
+        "powder_version": run.get("powder_version"),
+        "git_commit": run.get("git_commit"),
+        "backend": run.get("backend"),
+        "adapter": run.get("adapter"),
+        "driver": run.get("driver"),
+        "precision": run.get("precision"),
+        "fluid_particles": count(&run, "fluid_particles"),
+        "boundary_particles": count(&run, "boundary_particles"),
+        "run": run,
+        "outcome": outcome,
+        "attachments": reader.attachment_names(),
+        "diagnostics": {
+            "count": diags.len(),
+            "first": diags.first(),
+            "final": diags.last(),
+            "chunks_read": diag_cost.chunks,
+            "bytes_read": diag_cost.bytes,
+        },
+        "extremes": {
+            "density_error_max": extreme(diags, |d| d.density_error_max, true),
+            "density_error_mean": extreme(diags, |d| d.density_error_mean, true),
+            "max_speed": extreme(diags, |d| d.max_speed, true),
+            "kinetic_energy": extreme(diags, |d| d.kinetic_energy, true),
+            "front_position": extreme(diags, |d| d.front_position, true),
+            "dt_min": extreme(&diags[diags.len().min(1)..], |d| d.dt, false),
+            "dt_max": extreme(diags, |d| d.dt, true),
+        },
+        "drift": drift(diags),
+    })
+}
+
+/// Formats a number with about six significant digits, %g style.
+fn g(v: &Value) -> String {
+    match v {
+        Value::Number(n) => match n.as_f64() {
+            Some(x) if n.is_f64() => {
+                if x == 0.0 {
+                    "0".into()
+                } else {
+                    let e = x.abs().log10().floor() as i32;
+                    if !(-4..6).contains(&e) {
+                        format!("{x:.5e}")
+                    } else {
+                        format!("{x:.*}", (5 - e).max(0) as usize)
+                    }
+                }
+            }
+            _ => n.to_string(),
+        },
+        Value::Null => "-".into(),
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+fn text(r: &Value) -> String {
+    let mut o = String::new();
+    let s = |v: &Value| g(v);
+    o.push_str(&format!(
+        "log       {} ({} bytes)\n",
+        s(&r["file"]),
+        s(&r["bytes"])
+    ));
+    if !r["note"].is_null() {
+        o.push_str(&format!("note      {}\n", s(&r["note"])));
+    }
+    o.push_str(&format!(
+        "scene     {} (hash {})\n",
+        s(&r["scene"]["file"]),
+        s(&r["scene"]["hash"])
+    ));
+    o.push_str(&format!(
+        "powder    {} (commit {})\n",
+        s(&r["powder_version"]),
+        s(&r["git_commit"])
+    ));
+    o.push_str(&format!(
+        "backend   {} on {} (driver {}), precision {}\n",
+        s(&r["backend"]),
+        s(&r["adapter"]),
+        s(&r["driver"]),
+        s(&r["precision"])
+    ));
+    o.push_str(&format!(
+        "particles {} fluid, {} boundary\n",
+        s(&r["fluid_particles"]),
+        s(&r["boundary_particles"])
+    ));
+    match &r["time_range"] {
+        Value::Array(a) if a.len() == 2 => o.push_str(&format!(
+            "time      {} .. {} s (duration {} s)\n",
+            g(&a[0]),
+            g(&a[1]),
+            s(&r["duration"])
+        )),
+        _ => o.push_str("time      (no messages)\n"),
+    }
+    match &r["outcome"] {
+        Value::Object(m) => {
+            let get = |k: &str| m.get(k).map(g).unwrap_or_else(|| "-".into());
+            o.push_str(&format!(
+                "outcome   {} at step {}, t = {} s{}\n",
+                get("status"),
+                get("final_step"),
+                get("final_time"),
+                m.get("reason")
+                    .map(|r| format!(" ({})", g(r)))
+                    .unwrap_or_default()
+            ));
+            for (k, v) in m {
+                if !["status", "final_step", "final_time", "reason"].contains(&k.as_str()) {
+                    o.push_str(&format!("          {k} = {}\n", g(v)));
+                }
+            }
+        }
+        _ => o.push_str("outcome   (none recorded: the run did not finish)\n"),
+    }
+    o.push_str("channels\n");
+    if let Value::Array(chs) = &r["channels"] {
+        for c in chs {
+            o.push_str(&format!(
+                "  {:<14} {:>8} messages  {} ({}, {})\n",
+                g(&c["topic"]),
+                g(&c["messages"]),
+                g(&c["schema"]),
+                g(&c["schema_encoding"]),
+                g(&c["message_encoding"])
+            ));
+        }
+    }
+    if let Value::Array(atts) = &r["attachments"] {
+        let names: Vec<String> = atts.iter().map(g).collect();
+        o.push_str(&format!("attach    {}\n", names.join(", ")));
+    }
+    let d = &r["diagnostics"];
+    o.push_str(&format!(
+        "diagnostics {} samples (read {} chunks, {} bytes)\n",
+        g(&d["count"]),
+        g(&d["chunks_read"]),
+        g(&d["bytes_read"])
+    ));
+    if let Value::Object(fin) = &d["final"] {
+        o.push_str("final\n");
+        for k in diagnostics_columns() {
+            if let Some(v) = fin.get(&k) {
+                o.push_str(&format!("  {k:<20} {}\n", g(v)));
+            }
+        }
+    }
+    if let Value::Object(ex) = &r["extremes"] {
+        o.push_str("extremes\n");
+        for (k, v) in ex {
+            if v.is_null() {
+                continue;
+            }
+            o.push_str(&format!(
+                "  {k:<20} {} at t = {} s (step {})\n",
+                g(&v["value"]),
+                g(&v["t"]),
+                g(&v["step"])
+            ));
+        }
+    }
+    let dr = &r["drift"];
+    if dr.is_object() {
+        o.push_str(&format!(
+            "drift     mass {} -> {} kg, relative {}\n",
+            g(&dr["mass_first"]),
+            g(&dr["mass_last"]),
+            g(&dr["mass_relative_change"])
+        ));
+        o.push_str(&format!(
+            "          energy (kinetic + potential) {} -> {} J, change {} J, relative {}\n",
+            g(&dr["energy_first"]),
+            g(&dr["energy_last"]),
+            g(&dr["energy_change"]),
+            g(&dr["energy_relative_change"])
+        ));
+    }
+    o
+}
+
+/// Writes every diagnostics sample as CSV, one row each, header = field names.
+pub fn write_csv(path: &Path, diags: &[Diagnostics]) -> Result<()> {
+    let err = |e: std::io::Error| Error::Io(format!("cannot write {}: {e}", path.display()));
+    let cols = diagnostics_columns();
+    let mut out = String::new();
+    out.push_str(&cols.join(","));
+    out.push('\n');
+    for d in diags {
+        let v = serde_json::to_value(d)
+            .map_err(|e| Error::Internal(format!("cannot serialise diagnostics: {e}")))?;
+        let row: Vec<String> = cols
+            .iter()
+            .map(|c| v.get(c).map(|x| x.to_string()).unwrap_or_default())
+            .collect();
+        out.push_str(&row.join(","));
+        out.push('\n');
+    }
+    let mut f = std::fs::File::create(path).map_err(err)?;
+    f.write_all(out.as_bytes()).map_err(err)?;
+    f.flush().map_err(err)
+}
+
+/// Entry point of `powder inspect`.
+pub fn run(log: &Path, json: bool, csv: Option<&Path>) -> Result<()> {
+    let reader = LogReader::open(log)?;
+    let diags = reader.diagnostics()?;
+    let r = report(&reader, &diags);
+    let body = if json {
+        let mut s = serde_json::to_string_pretty(&r)
+            .map_err(|e| Error::Internal(format!("cannot serialise report: {e}")))?;
+        s.push('\n');
+        s
+    } else {
+        text(&r)
+    };
+    // Not println!: a closed pipe (`powder inspect LOG | head`) must not panic.
+    let mut stdout = std::io::stdout().lock();
+    match stdout
+        .write_all(body.as_bytes())
+        .and_then(|_| stdout.flush())
+    {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {}
+        Err(e) => return Err(Error::Io(format!("cannot write to stdout: {e}"))),
+    }
+    if let Some(path) = csv {
+        write_csv(path, &diags)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_match_struct_fields_in_order() {
+        let d = Diagnostics {
+            step: 1,
+            t: 0.5,
+            dt: 1e-4,
+            total_mass: 2.0,
+            density_error_max: 0.01,
+            density_error_mean: 0.001,
+            kinetic_energy: 3.0,
+            potential_energy: -4.0,
+            max_speed: 1.5,
+            front_position: 0.25,
+        };
+        // serde_json writes struct fields in declaration order.
+        let text = serde_json::to_string(&d).unwrap();
+        let mut keys = Vec::new();
+        let mut rest = text.as_str();
+        while let Some(i) = rest.find("\":") {
+            let before = &rest[..i];
+            let k = &before[before.rfind('"').unwrap() + 1..];
+            keys.push(k.to_string());
+            rest = &rest[i + 2..];
+        }
+        assert_eq!(keys, diagnostics_columns());
+    }
+
+    #[test]
+    fn g_formats() {
+        assert_eq!(g(&json!(0.0)), "0");
+        assert_eq!(g(&json!(3.14159265)), "3.14159");
+        assert_eq!(g(&json!(1.0e-7)), "1.00000e-7");
+        assert_eq!(g(&json!(12)), "12");
+    }
+}

@@ -1,0 +1,16 @@
+//! powder: SPH simulation of snow avalanches on the GPU, recorded as reproducible MCAP logs.
+//!
+//! The data flows through the modules in this order:
+//! `scene` (TOML in, validated and resolved) -> `model` (kernels, equation of state,
+//! physical parameters) -> `solver` (GPU via wgpu, CPU reference in f64) -> `record`
+//! (MCAP write/read) -> `inspect`.
+
+pub mod cli;
+pub mod error;
+pub mod inspect;
+pub mod model;
+pub mod record;
+pub mod scene;
+pub mod solver;
+
+pub use error::{Error, Result};

@@ -1,0 +1,131 @@
+//! SPH smoothing kernels in 3-D, support radius 2h for both.
+//!
+//! Mirrored by `shaders/kernel_wendland_c2.wgsl` and `shaders/kernel_cubic_spline.wgsl`.
+
+use crate::scene::KernelKind;
+use std::f64::consts::PI;
+
+/// A kernel at a fixed smoothing length h.
+#[derive(Clone, Copy, Debug)]
+pub struct Kernel {
+    pub kind: KernelKind,
+    pub h: f64,
+    /// Normalisation alpha_D so that the kernel integrates to one.
+    pub norm: f64,
+}
+
+impl Kernel {
+    pub fn new(kind: KernelKind, h: f64) -> Kernel {
+        let norm = match kind {
+            KernelKind::WendlandC2 => 21.0 / (16.0 * PI * h * h * h),
+            KernelKind::CubicSpline => 1.0 / (PI * h * h * h),
+        };
+        Kernel { kind, h, norm }
+    }
+
+    /// Support radius (where W drops to zero).
+    pub fn support(&self) -> f64 {
+        2.0 * self.h
+    }
+
+    /// W(r).
+    pub fn w(&self, r: f64) -> f64 {
+        let q = r / self.h;
+        if q >= 2.0 {
+            return 0.0;
+        }
+        self.norm
+            * match self.kind {
+                KernelKind::WendlandC2 => {
+                    let t = 1.0 - 0.5 * q;
+                    t * t * t * t * (2.0 * q + 1.0)
+                }
+                KernelKind::CubicSpline => {
+                    if q < 1.0 {
+                        1.0 - 1.5 * q * q + 0.75 * q * q * q
+                    } else {
+                        let t = 2.0 - q;
+                        0.25 * t * t * t
+                    }
+                }
+            }
+    }
+
+    /// dW/dr (non-positive).
+    pub fn dw_dr(&self, r: f64) -> f64 {
+        let q = r / self.h;
+        if q >= 2.0 {
+            return 0.0;
+        }
+        self.norm / self.h
+            * match self.kind {
+                KernelKind::WendlandC2 => {
+                    let t = 1.0 - 0.5 * q;
+                    -5.0 * q * t * t * t
+                }
+                KernelKind::CubicSpline => {
+                    if q < 1.0 {
+                        -3.0 * q + 2.25 * q * q
+                    } else {
+                        let t = 2.0 - q;
+                        -0.75 * t * t
+                    }
+                }
+            }
+    }
+
+    /// Sum of W over a full simple-cubic lattice of spacing `dx`, self included. Particles
+    /// get volume 1 / (this sum) so that a full lattice starts exactly at rest density.
+    pub fn lattice_sum(&self, dx: f64) -> f64 {
+        let n = (self.support() / dx).ceil() as i64;
+        let mut sum = 0.0;
+        for i in -n..=n {
+            for j in -n..=n {
+                for k in -n..=n {
+                    let r = dx * ((i * i + j * j + k * k) as f64).sqrt();
+                    sum += self.w(r);
+                }
+            }
+        }
+        sum
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Both kernels must integrate to one and dW/dr must be the derivative of W.
+    #[test]
+    fn normalised_and_consistent() {
+        for kind in [KernelKind::WendlandC2, KernelKind::CubicSpline] {
+            let k = Kernel::new(kind, 0.7);
+            let n = 20000;
+            let dr = k.support() / n as f64;
+            let mut integral = 0.0;
+            for i in 0..n {
+                let r = (i as f64 + 0.5) * dr;
+                integral += 4.0 * PI * r * r * k.w(r) * dr;
+            }
+            // Midpoint rule on a smooth integrand: error ~ 1e-8 at 20000 intervals.
+            assert!((integral - 1.0).abs() < 1e-6, "{kind:?} integrates to {integral}");
+            for i in 1..40 {
+                let r = i as f64 * 0.035;
+                let e = 1e-6;
+                let fd = (k.w(r + e) - k.w(r - e)) / (2.0 * e);
+                assert!((fd - k.dw_dr(r)).abs() < 1e-6 * k.norm, "{kind:?} dW/dr at r={r}");
+            }
+        }
+    }
+
+    /// The lattice sum approximates 1/dx^3 (the continuous integral) within a few percent.
+    #[test]
+    fn lattice_sum_close_to_continuum() {
+        let dx = 0.01;
+        for kind in [KernelKind::WendlandC2, KernelKind::CubicSpline] {
+            let k = Kernel::new(kind, 1.3 * dx);
+            let s = k.lattice_sum(dx) * dx * dx * dx;
+            assert!((s - 1.0).abs() < 0.03, "{kind:?}: lattice sum * dx^3 = {s}");
+        }
+    }
+}

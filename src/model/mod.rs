@@ -1,0 +1,10 @@
+//! The physical and numerical model shared by both solvers: smoothing kernels, the
+//! equation of state and the resolved parameters. The WGSL shaders implement the same
+//! formulas; `shaders/kernel_*.wgsl` mirror [`kernel`] and `shaders/common.wgsl` mirrors
+//! [`eos`].
+
+pub mod eos;
+pub mod kernel;
+pub mod params;
+
+pub use params::{Grid, Params};

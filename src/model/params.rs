@@ -1,0 +1,115 @@
+//! Resolved model parameters: everything a solver needs, derived once from the scene.
+
+use super::{eos::Tait, kernel::Kernel};
+use crate::scene::{KernelKind, Slip};
+use serde::Serialize;
+
+/// A uniform grid for neighbour search: cells at least one kernel support wide, covering
+/// the domain plus its wall layers. Periodic axes span exactly one period.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct Grid {
+    pub origin: [f64; 3],
+    pub cell: [f64; 3],
+    pub dims: [u32; 3],
+}
+
+impl Grid {
+    pub fn cell_count(&self) -> u64 {
+        self.dims.iter().map(|&d| d as u64).product()
+    }
+
+    /// Cell coordinate of a position along one axis, clamped into the grid (a particle can
+    /// only be outside on a walled axis, and is caught by the divergence guard).
+    pub fn coord(&self, x: f64, axis: usize) -> u32 {
+        let c = ((x - self.origin[axis]) / self.cell[axis]).floor();
+        c.clamp(0.0, (self.dims[axis] - 1) as f64) as u32
+    }
+
+    /// Linear cell index (x fastest).
+    pub fn key(&self, p: [f64; 3]) -> u32 {
+        let (cx, cy, cz) = (self.coord(p[0], 0), self.coord(p[1], 1), self.coord(p[2], 2));
+        (cz * self.dims[1] + cy) * self.dims[0] + cx
+    }
+
+    /// Bits needed for a cell key.
+    pub fn key_bits(&self) -> u32 {
+        let n = self.cell_count().max(2) - 1;
+        64 - n.leading_zeros()
+    }
+}
+
+/// All resolved physical and numerical parameters of a run (SI units).
+#[derive(Clone, Debug, Serialize)]
+pub struct Params {
+    /// Particle spacing [m].
+    pub dx: f64,
+    pub kernel: KernelKind,
+    /// Smoothing length [m].
+    pub h: f64,
+    /// Rest density [kg/m^3].
+    pub rho0: f64,
+    /// Kinematic viscosity [m^2/s].
+    pub nu: f64,
+    /// Artificial viscosity alpha.
+    pub alpha: f64,
+    /// Artificial sound speed [m/s].
+    pub c0: f64,
+    pub gamma: f64,
+    pub clamp_negative_pressure: bool,
+    pub gravity: [f64; 3],
+    pub cfl: f64,
+    /// Divergence limit on speed [m/s].
+    pub max_speed: f64,
+    pub domain_min: [f64; 3],
+    pub domain_max: [f64; 3],
+    pub periodic: [bool; 3],
+    pub slip: Slip,
+    /// Rest volume of every particle [m^3] (1 / lattice kernel sum).
+    pub volume0: f64,
+    /// Mass of every fluid particle [kg].
+    pub mass: f64,
+    /// Unit vector along which the front is measured.
+    pub front_dir: [f64; 3],
+    pub grid: Grid,
+    /// Number of wall particle layers (covers one kernel support).
+    pub wall_layers: u32,
+}
+
+impl Params {
+    pub fn kernel(&self) -> Kernel {
+        Kernel::new(self.kernel, self.h)
+    }
+
+    pub fn tait(&self) -> Tait {
+        Tait::new(self.rho0, self.c0, self.gamma, self.clamp_negative_pressure)
+    }
+
+    /// Length of each axis (the period on periodic axes).
+    pub fn domain_len(&self) -> [f64; 3] {
+        [0, 1, 2].map(|a| self.domain_max[a] - self.domain_min[a])
+    }
+
+    /// Largest stable time step for the given largest speed and acceleration: the acoustic
+    /// CFL limit (Monaghan 1992), the body-force limit 0.25 sqrt(h/|a|) and the viscous
+    /// diffusion limit 0.125 h^2/nu (Morris et al. 1997).
+    pub fn dt_limit(&self, max_speed: f64, max_accel: f64) -> f64 {
+        let mut dt = self.cfl * self.h / (self.c0 + max_speed);
+        if max_accel > 0.0 {
+            dt = dt.min(0.25 * (self.h / max_accel).sqrt());
+        }
+        if self.nu > 0.0 {
+            dt = dt.min(0.125 * self.h * self.h / self.nu);
+        }
+        dt
+    }
+
+    /// The step to take with `remaining` seconds to the next sample: the remaining time
+    /// split into equal steps no larger than `limit`, so samples land exactly on their
+    /// times without a tiny last step. Mirrors `next_dt` in `shaders/reduce_finish.wgsl`.
+    pub fn next_dt(remaining: f64, limit: f64) -> f64 {
+        if remaining <= 0.0 {
+            return 0.0;
+        }
+        remaining / (remaining / limit).ceil().max(1.0)
+    }
+}

@@ -1,0 +1,248 @@
+//! The scene file format. Every field is documented with its unit; defaults are the robust
+//! choices of DESIGN.md section 5. `#[serde(deny_unknown_fields)]` everywhere so a typo is an
+//! error, not a silently ignored key.
+
+use serde::{Deserialize, Serialize};
+
+/// A complete scene. See `examples/*.toml` and the README's scene reference.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Free-form name, recorded in the log.
+    #[serde(default)]
+    pub name: String,
+    pub domain: Domain,
+    #[serde(default)]
+    pub gravity: Gravity,
+    #[serde(default)]
+    pub material: Material,
+    /// Blocks of fluid, filled with particles on the scene lattice.
+    pub fluid: Vec<FluidBlock>,
+    #[serde(default)]
+    pub walls: Walls,
+    pub resolution: Resolution,
+    #[serde(default)]
+    pub numerics: Numerics,
+    pub output: Output,
+}
+
+/// The simulation box [m]. Every non-periodic face is a wall.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+    /// Axes (x, y, z) that wrap around instead of ending in a wall.
+    #[serde(default)]
+    pub periodic: [bool; 3],
+}
+
+/// Gravity, either as a vector or as a magnitude tilted about the z axis (the thesis's
+/// "tilted box": tilting gravity by theta is the same as tilting the box by -theta).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Gravity {
+    /// Acceleration vector [m/s^2]. Mutually exclusive with `magnitude`/`tilt_deg`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vector: Option<[f64; 3]>,
+    /// Magnitude [m/s^2]; gravity points along -y rotated by `tilt_deg` towards +x.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub magnitude: Option<f64>,
+    /// Tilt [degrees] in (-90, 90).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tilt_deg: Option<f64>,
+}
+
+impl Default for Gravity {
+    fn default() -> Self {
+        Gravity { vector: Some([0.0, -9.81, 0.0]), magnitude: None, tilt_deg: None }
+    }
+}
+
+impl Gravity {
+    /// The acceleration vector [m/s^2].
+    pub fn acceleration(&self) -> [f64; 3] {
+        if let Some(v) = self.vector {
+            return v;
+        }
+        let g = self.magnitude.unwrap_or(9.81);
+        let t = self.tilt_deg.unwrap_or(0.0).to_radians();
+        [g * t.sin(), -g * t.cos(), 0.0]
+    }
+}
+
+/// The fluid's material.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    /// Rest density [kg/m^3].
+    #[serde(default = "default_density")]
+    pub density: f64,
+    /// Kinematic viscosity [m^2/s] (water: 1e-6). Zero is allowed (inviscid).
+    #[serde(default = "default_viscosity")]
+    pub viscosity: f64,
+}
+
+fn default_density() -> f64 {
+    1000.0
+}
+fn default_viscosity() -> f64 {
+    1.0e-6
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material { density: default_density(), viscosity: default_viscosity() }
+    }
+}
+
+/// An axis-aligned block of fluid [m], with an initial velocity [m/s].
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FluidBlock {
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+    #[serde(default)]
+    pub velocity: [f64; 3],
+}
+
+/// Wall behaviour and extra wall geometry.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Walls {
+    /// Tangential condition at every wall.
+    #[serde(default)]
+    pub slip: Slip,
+    /// Extra planar walls (an inclined floor): solid on the side opposite the normal.
+    #[serde(default)]
+    pub plane: Vec<Plane>,
+}
+
+/// Tangential wall condition (Adami, Hu & Adams 2012).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Slip {
+    /// Zero velocity at the wall: viscous stresses act against the wall.
+    #[default]
+    NoSlip,
+    /// No tangential stress: the wall only pushes (pressure).
+    FreeSlip,
+}
+
+/// A planar wall through `point` with `normal` pointing into the fluid [m].
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Plane {
+    pub point: [f64; 3],
+    pub normal: [f64; 3],
+}
+
+/// Particle resolution: exactly one of `spacing` or `particles`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Resolution {
+    /// Particle spacing dx [m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spacing: Option<f64>,
+    /// Target number of fluid particles; dx follows from the fluid volume.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub particles: Option<u64>,
+}
+
+/// SPH smoothing kernel.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum KernelKind {
+    /// Wendland C2 (Wendland 1995): no pairing instability, smooth gradients.
+    #[default]
+    WendlandC2,
+    /// Cubic B-spline M4 (Monaghan & Lattanzio 1985).
+    CubicSpline,
+}
+
+/// Numerical choices. Defaults are the robust ones.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Numerics {
+    #[serde(default)]
+    pub kernel: KernelKind,
+    /// Smoothing length over particle spacing, h/dx. The kernel support is 2h.
+    #[serde(default = "default_smoothing_ratio")]
+    pub smoothing_ratio: f64,
+    /// Acoustic CFL factor: dt <= cfl * h / (c0 + max speed).
+    #[serde(default = "default_cfl")]
+    pub cfl: f64,
+    /// Artificial sound speed c0 [m/s]. Default: `sound_speed_factor` times the largest
+    /// expected speed, max(sqrt(2 |g| H), |v0|), H the fluid's height along gravity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sound_speed: Option<f64>,
+    /// c0 over the largest expected flow speed (10 keeps density errors near 1 %).
+    #[serde(default = "default_sound_speed_factor")]
+    pub sound_speed_factor: f64,
+    /// Tait exponent gamma.
+    #[serde(default = "default_gamma")]
+    pub eos_exponent: f64,
+    /// Monaghan artificial viscosity coefficient alpha (0 = laminar viscosity only).
+    #[serde(default)]
+    pub artificial_viscosity: f64,
+    /// Clamp negative pressure to zero. Summation density is deficient at a free surface;
+    /// the resulting tension is an artefact, not physics.
+    #[serde(default = "default_true")]
+    pub clamp_negative_pressure: bool,
+    /// Speed [m/s] above which the run is declared diverged. Default: c0 (a flow faster
+    /// than the artificial sound speed has left the weakly compressible regime).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_speed: Option<f64>,
+}
+
+fn default_smoothing_ratio() -> f64 {
+    1.3
+}
+fn default_cfl() -> f64 {
+    0.25
+}
+fn default_sound_speed_factor() -> f64 {
+    10.0
+}
+fn default_gamma() -> f64 {
+    7.0
+}
+fn default_true() -> bool {
+    true
+}
+
+impl Default for Numerics {
+    fn default() -> Self {
+        Numerics {
+            kernel: KernelKind::default(),
+            smoothing_ratio: default_smoothing_ratio(),
+            cfl: default_cfl(),
+            sound_speed: None,
+            sound_speed_factor: default_sound_speed_factor(),
+            eos_exponent: default_gamma(),
+            artificial_viscosity: 0.0,
+            clamp_negative_pressure: true,
+            max_speed: None,
+        }
+    }
+}
+
+/// What is recorded, and for how long the run goes.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// Simulated time to run [s].
+    pub end_time: f64,
+    /// Interval between particle frames [s].
+    pub frame_every: f64,
+    /// Interval between diagnostics samples [s]; default frame_every / 10.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diagnostics_every: Option<f64>,
+    /// Direction along which `front_position` is measured.
+    #[serde(default = "default_front")]
+    pub front_direction: [f64; 3],
+}
+
+fn default_front() -> [f64; 3] {
+    [1.0, 0.0, 0.0]
+}

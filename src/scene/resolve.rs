@@ -1,0 +1,357 @@
+//! From a validated scene to particles and parameters.
+//!
+//! Every particle sits on one global simple-cubic lattice of spacing dx anchored at the
+//! domain's minimum corner: fluid at `min + (i + 1/2) dx` inside the domain, wall particles
+//! on the same lattice in `wall_layers` layers outside each non-periodic face, so the
+//! kernel sum is complete at a wall and a resting fluid starts at rest density. Inclined
+//! planes get their own lattice aligned with the plane.
+
+use super::format::*;
+use crate::model::{Grid, Params, kernel::Kernel};
+use crate::{Error, Result};
+use serde::Serialize;
+
+/// Command-line overrides of scene values.
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    /// Rescale resolution to about this many fluid particles.
+    pub particles: Option<u64>,
+    /// Replace `output.end_time`.
+    pub until: Option<f64>,
+    /// Replace `output.frame_every`.
+    pub frame_every: Option<f64>,
+}
+
+/// A scene turned into particles and parameters.
+#[derive(Clone, Debug, Serialize)]
+pub struct Resolved {
+    /// The scene with overrides applied (what the run actually used).
+    pub scene: Scene,
+    pub params: Params,
+    #[serde(skip)]
+    pub fluid_pos: Vec<[f64; 3]>,
+    #[serde(skip)]
+    pub fluid_vel: Vec<[f64; 3]>,
+    #[serde(skip)]
+    pub wall_pos: Vec<[f64; 3]>,
+    pub fluid_particles: usize,
+    pub wall_particles: usize,
+    pub end_time: f64,
+    pub frame_every: f64,
+    pub diagnostics_every: f64,
+}
+
+impl Resolved {
+    /// The fully resolved scene as JSON (attached to every log, hashed for its identity).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("resolved scene serialises")
+    }
+}
+
+/// Largest number of grid cells we allocate tables for.
+const MAX_CELLS: u64 = 1 << 26;
+
+pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
+    let mut scene = scene.clone();
+    if let Some(n) = ov.particles {
+        if n == 0 {
+            return Err(Error::input("--particles 0: ask for at least one particle"));
+        }
+        scene.resolution = Resolution { spacing: None, particles: Some(n) };
+    }
+    if let Some(t) = ov.until {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(Error::input(format!("--until {t}: give a positive number of seconds")));
+        }
+        scene.output.end_time = t;
+    }
+    if let Some(f) = ov.frame_every {
+        if !(f.is_finite() && f > 0.0) {
+            return Err(Error::input(format!("--frame-every {f}: give a positive number of seconds")));
+        }
+        scene.output.frame_every = f;
+        if scene.output.diagnostics_every.is_some_and(|d| d > f) {
+            scene.output.diagnostics_every = Some(f);
+        }
+    }
+
+    let d = scene.domain.clone();
+    let num = &scene.numerics;
+
+    // Particle spacing, then snapped so every periodic length is a whole number of layers.
+    let mut dx = match (scene.resolution.spacing, scene.resolution.particles) {
+        (Some(dx), _) => dx,
+        (None, Some(n)) => (fluid_volume(&scene.fluid) / n as f64).cbrt(),
+        (None, None) => unreachable!("validated"),
+    };
+    let mut dmax = d.max;
+    let mut first_periodic = true;
+    for a in 0..3 {
+        let len = d.max[a] - d.min[a];
+        let layers = (len / dx).round().max(1.0);
+        if d.periodic[a] && first_periodic {
+            dx = len / layers;
+            first_periodic = false;
+        }
+    }
+    let mut n_axis = [0u64; 3];
+    for a in 0..3 {
+        let len = d.max[a] - d.min[a];
+        let layers = (len / dx).round().max(1.0);
+        n_axis[a] = layers as u64;
+        // Walls and periodic seams sit on the lattice: the effective extent is layers * dx.
+        dmax[a] = d.min[a] + layers * dx;
+    }
+
+    let h = num.smoothing_ratio * dx;
+    let kernel = Kernel::new(num.kernel, h);
+    let support = kernel.support();
+    let wall_layers = (support / dx - 1e-9).ceil() as u32;
+    let thickness = wall_layers as f64 * dx;
+
+    for a in 0..3 {
+        if d.periodic[a] && dmax[a] - d.min[a] < 2.0 * support {
+            return Err(Error::input(format!(
+                "domain: periodic axis {a} is {:.4} m long, less than two kernel supports (2 x {:.4} m) at spacing {:.4} m; make the domain longer on that axis or use more particles",
+                dmax[a] - d.min[a], support, dx
+            )));
+        }
+    }
+
+    // Neighbour grid.
+    let mut grid = Grid { origin: [0.0; 3], cell: [0.0; 3], dims: [0; 3] };
+    for a in 0..3 {
+        if d.periodic[a] {
+            let len = dmax[a] - d.min[a];
+            let n = (len / support).floor().max(1.0);
+            grid.origin[a] = d.min[a];
+            grid.cell[a] = len / n;
+            grid.dims[a] = n as u32;
+        } else {
+            let lo = d.min[a] - thickness;
+            let len = dmax[a] + thickness - lo;
+            let n = (len / support).ceil().max(1.0);
+            grid.origin[a] = lo;
+            grid.cell[a] = support;
+            grid.dims[a] = n as u32;
+        }
+    }
+    if grid.cell_count() > MAX_CELLS {
+        return Err(Error::input(format!(
+            "domain: {} neighbour cells at spacing {dx:.4} m exceed the limit of {MAX_CELLS}; shrink the domain or use fewer particles",
+            grid.cell_count()
+        )));
+    }
+
+    let planes: Vec<([f64; 3], [f64; 3])> = scene
+        .walls
+        .plane
+        .iter()
+        .map(|p| (p.point, normalize(p.normal)))
+        .collect();
+    let signed = |x: [f64; 3], (p, n): &([f64; 3], [f64; 3])| dot(sub(x, *p), *n);
+
+    // Fluid particles: lattice points inside any block and clear of every plane wall.
+    let mut fluid_pos = Vec::new();
+    let mut fluid_vel = Vec::new();
+    let lattice = |a: usize, i: i64| d.min[a] + (i as f64 + 0.5) * dx;
+    for k in 0..n_axis[2] as i64 {
+        for j in 0..n_axis[1] as i64 {
+            for i in 0..n_axis[0] as i64 {
+                let x = [lattice(0, i), lattice(1, j), lattice(2, k)];
+                let block = scene.fluid.iter().find(|b| (0..3).all(|a| x[a] >= b.min[a] && x[a] < b.max[a]));
+                let Some(block) = block else { continue };
+                if planes.iter().any(|pl| signed(x, pl) < 0.5 * dx - 1e-9 * dx) {
+                    continue;
+                }
+                fluid_pos.push(x);
+                fluid_vel.push(block.velocity);
+            }
+        }
+    }
+    if fluid_pos.is_empty() {
+        return Err(Error::input(format!(
+            "fluid: the blocks hold no particle at spacing {dx:.4} m; make them larger than the spacing or refine the resolution"
+        )));
+    }
+
+    // Box walls: lattice points outside the interior on a non-periodic axis, within the
+    // wall thickness. Points deep under an inclined plane are dropped (never reached).
+    let mut wall_pos = Vec::new();
+    let range = |a: usize| -> (i64, i64) {
+        if d.periodic[a] { (0, n_axis[a] as i64) } else { (-(wall_layers as i64), n_axis[a] as i64 + wall_layers as i64) }
+    };
+    let (rx, ry, rz) = (range(0), range(1), range(2));
+    for k in rz.0..rz.1 {
+        for j in ry.0..ry.1 {
+            for i in rx.0..rx.1 {
+                let idx = [i, j, k];
+                let outside = (0..3).any(|a| !d.periodic[a] && (idx[a] < 0 || idx[a] >= n_axis[a] as i64));
+                if !outside {
+                    continue;
+                }
+                let x = [lattice(0, i), lattice(1, j), lattice(2, k)];
+                if planes.iter().any(|pl| signed(x, pl) < -thickness) {
+                    continue;
+                }
+                wall_pos.push(x);
+            }
+        }
+    }
+    // Inclined planes: their own lattice, `wall_layers` deep below the plane.
+    for (p0, n) in &planes {
+        plane_lattice(*p0, *n, dx, wall_layers, &d.min, &dmax, &d.periodic, thickness, &mut wall_pos);
+    }
+
+    // Sound speed from the largest expected speed.
+    let g = scene.gravity.acceleration();
+    let gmag = norm(g);
+    let c0 = match num.sound_speed {
+        Some(c) => c,
+        None => {
+            let down = if gmag > 0.0 { g.map(|c| c / gmag) } else { [0.0; 3] };
+            let (lo, hi) = fluid_pos.iter().fold((f64::MAX, f64::MIN), |(lo, hi), x| {
+                let z = -dot(*x, down);
+                (lo.min(z), hi.max(z))
+            });
+            let height = if gmag > 0.0 { hi - lo + dx } else { 0.0 };
+            let v0 = fluid_vel.iter().map(|v| norm(*v)).fold(0.0, f64::max);
+            let vmax = (2.0 * gmag * height).sqrt().max(v0);
+            if vmax <= 0.0 {
+                return Err(Error::input(
+                    "numerics.sound_speed: no gravity and no initial velocity, so it cannot be derived; set numerics.sound_speed in m/s",
+                ));
+            }
+            num.sound_speed_factor * vmax
+        }
+    };
+
+    let volume0 = 1.0 / kernel.lattice_sum(dx);
+    let rho0 = scene.material.density;
+    let max_speed = num.max_speed.unwrap_or(c0);
+    let params = Params {
+        dx,
+        kernel: num.kernel,
+        h,
+        rho0,
+        nu: scene.material.viscosity,
+        alpha: num.artificial_viscosity,
+        c0,
+        gamma: num.eos_exponent,
+        clamp_negative_pressure: num.clamp_negative_pressure,
+        gravity: g,
+        cfl: num.cfl,
+        max_speed,
+        domain_min: d.min,
+        domain_max: dmax,
+        periodic: d.periodic,
+        slip: scene.walls.slip,
+        volume0,
+        mass: rho0 * volume0,
+        front_dir: normalize(scene.output.front_direction),
+        grid,
+        wall_layers,
+    };
+    let out = &scene.output;
+    let diagnostics_every = out.diagnostics_every.unwrap_or(out.frame_every / 10.0);
+    Ok(Resolved {
+        fluid_particles: fluid_pos.len(),
+        wall_particles: wall_pos.len(),
+        end_time: out.end_time,
+        frame_every: out.frame_every,
+        diagnostics_every,
+        scene: scene.clone(),
+        params,
+        fluid_pos,
+        fluid_vel,
+        wall_pos,
+    })
+}
+
+/// Total volume of the fluid blocks (overlaps counted twice; only used to pick dx).
+fn fluid_volume(blocks: &[FluidBlock]) -> f64 {
+    blocks.iter().map(|b| (0..3).map(|a| b.max[a] - b.min[a]).product::<f64>()).sum()
+}
+
+/// Wall particles on a lattice aligned with a plane: `layers` layers at depths
+/// (k + 1/2) dx below it, kept inside the domain extended by the wall thickness. When the
+/// plane contains a periodic axis, that axis is one lattice direction so the seam matches.
+#[allow(clippy::too_many_arguments)]
+fn plane_lattice(
+    p0: [f64; 3],
+    n: [f64; 3],
+    dx: f64,
+    layers: u32,
+    dmin: &[f64; 3],
+    dmax: &[f64; 3],
+    periodic: &[bool; 3],
+    thickness: f64,
+    out: &mut Vec<[f64; 3]>,
+) {
+    let axes = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let periodic_in_plane = (0..3).find(|&a| periodic[a] && dot(axes[a], n).abs() < 1e-9);
+    let t2 = match periodic_in_plane {
+        Some(a) => axes[a],
+        None => {
+            let helper = if n[0].abs() < 0.9 { axes[0] } else { axes[1] };
+            normalize(cross(n, helper))
+        }
+    };
+    let t1 = normalize(cross(t2, n));
+    let lo = [0, 1, 2].map(|a| if periodic[a] { dmin[a] } else { dmin[a] - thickness });
+    let hi = [0, 1, 2].map(|a| if periodic[a] { dmax[a] } else { dmax[a] + thickness });
+    // Range of in-plane coordinates covering the extended box.
+    let mut s_range = (f64::MAX, f64::MIN);
+    let mut u_range = (f64::MAX, f64::MIN);
+    for c in 0..8 {
+        let corner = [0, 1, 2].map(|a| if c >> a & 1 == 1 { hi[a] } else { lo[a] });
+        let r = sub(corner, p0);
+        let (s, u) = (dot(r, t1), dot(r, t2));
+        s_range = (s_range.0.min(s), s_range.1.max(s));
+        u_range = (u_range.0.min(u), u_range.1.max(u));
+    }
+    let i0 = (s_range.0 / dx).floor() as i64 - 1;
+    let i1 = (s_range.1 / dx).ceil() as i64 + 1;
+    let (j0, j1, u_of): (i64, i64, Box<dyn Fn(i64) -> f64>) = match periodic_in_plane {
+        Some(a) => {
+            let nz = ((dmax[a] - dmin[a]) / dx).round() as i64;
+            let base = dmin[a] - dot(p0, axes[a]);
+            (0, nz, Box::new(move |j| base + (j as f64 + 0.5) * dx))
+        }
+        None => (
+            (u_range.0 / dx).floor() as i64 - 1,
+            (u_range.1 / dx).ceil() as i64 + 1,
+            Box::new(move |j| (j as f64 + 0.5) * dx),
+        ),
+    };
+    for k in 0..layers {
+        let depth = (k as f64 + 0.5) * dx;
+        for j in j0..j1 {
+            let u = u_of(j);
+            for i in i0..i1 {
+                let s = (i as f64 + 0.5) * dx;
+                let x = [0, 1, 2].map(|a| p0[a] + s * t1[a] + u * t2[a] - depth * n[a]);
+                if (0..3).all(|a| x[a] >= lo[a] && x[a] < hi[a]) {
+                    out.push(x);
+                }
+            }
+        }
+    }
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+fn normalize(a: [f64; 3]) -> [f64; 3] {
+    let n = norm(a);
+    a.map(|c| c / n)
+}

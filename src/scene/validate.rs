@@ -1,0 +1,139 @@
+//! Range checks for every scene value. Each failure is one line: the key, the value, the
+//! allowed range, and what to do.
+
+use super::format::*;
+
+type Check = std::result::Result<(), String>;
+
+fn finite(key: &str, v: f64) -> Check {
+    if v.is_finite() { Ok(()) } else { Err(format!("{key} = {v} must be a finite number")) }
+}
+
+/// `lo < v <= hi` (open below) or `lo <= v <= hi` (closed), with a hint.
+fn range(key: &str, v: f64, lo: f64, hi: f64, open_lo: bool, hint: &str) -> Check {
+    finite(key, v)?;
+    let ok_lo = if open_lo { v > lo } else { v >= lo };
+    if ok_lo && v <= hi {
+        return Ok(());
+    }
+    let lb = if open_lo { "(" } else { "[" };
+    let hi_s = if hi == f64::MAX { "inf".to_string() } else { hi.to_string() };
+    Err(format!("{key} = {v} is out of range {lb}{lo}, {hi_s}]; {hint}"))
+}
+
+fn vec3(key: &str, v: [f64; 3]) -> Check {
+    for (i, c) in v.iter().enumerate() {
+        finite(&format!("{key}[{i}]"), *c)?;
+    }
+    Ok(())
+}
+
+pub(super) fn validate(s: &Scene) -> Check {
+    let d = &s.domain;
+    vec3("domain.min", d.min)?;
+    vec3("domain.max", d.max)?;
+    for a in 0..3 {
+        if d.max[a] <= d.min[a] {
+            return Err(format!(
+                "domain.max[{a}] = {} must be greater than domain.min[{a}] = {}",
+                d.max[a], d.min[a]
+            ));
+        }
+    }
+
+    let g = &s.gravity;
+    if g.vector.is_some() && (g.magnitude.is_some() || g.tilt_deg.is_some()) {
+        return Err("gravity: give either `vector` or `magnitude`/`tilt_deg`, not both".into());
+    }
+    if let Some(v) = g.vector {
+        vec3("gravity.vector", v)?;
+        let m = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        range("|gravity.vector|", m, 0.0, 1.0e3, false, "use m/s^2 (Earth: 9.81)")?;
+    }
+    if let Some(m) = g.magnitude {
+        range("gravity.magnitude", m, 0.0, 1.0e3, false, "use m/s^2 (Earth: 9.81)")?;
+    }
+    if let Some(t) = g.tilt_deg {
+        finite("gravity.tilt_deg", t)?;
+        if t.abs() >= 90.0 {
+            return Err(format!("gravity.tilt_deg = {t} is out of range (-90, 90) degrees"));
+        }
+    }
+
+    let m = &s.material;
+    range("material.density", m.density, 0.0, 1.0e5, true, "rest density in kg/m^3 (water: 1000)")?;
+    range("material.viscosity", m.viscosity, 0.0, 1.0e3, false, "kinematic viscosity in m^2/s (water: 1e-6)")?;
+
+    if s.fluid.is_empty() {
+        return Err("fluid: at least one [[fluid]] block is needed".into());
+    }
+    for (i, b) in s.fluid.iter().enumerate() {
+        vec3(&format!("fluid[{i}].min"), b.min)?;
+        vec3(&format!("fluid[{i}].max"), b.max)?;
+        vec3(&format!("fluid[{i}].velocity"), b.velocity)?;
+        for a in 0..3 {
+            if b.max[a] <= b.min[a] {
+                return Err(format!(
+                    "fluid[{i}].max[{a}] = {} must be greater than fluid[{i}].min[{a}] = {}",
+                    b.max[a], b.min[a]
+                ));
+            }
+            if b.min[a] < d.min[a] - 1e-12 || b.max[a] > d.max[a] + 1e-12 {
+                return Err(format!(
+                    "fluid[{i}] spans [{}, {}] on axis {a}, outside the domain [{}, {}]; move it inside",
+                    b.min[a], b.max[a], d.min[a], d.max[a]
+                ));
+            }
+        }
+    }
+
+    for (i, p) in s.walls.plane.iter().enumerate() {
+        vec3(&format!("walls.plane[{i}].point"), p.point)?;
+        vec3(&format!("walls.plane[{i}].normal"), p.normal)?;
+        let n = p.normal;
+        if (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() < 1e-12 {
+            return Err(format!("walls.plane[{i}].normal = {n:?} must be a non-zero vector"));
+        }
+    }
+
+    let r = &s.resolution;
+    match (r.spacing, r.particles) {
+        (Some(_), Some(_)) => return Err("resolution: give `spacing` or `particles`, not both".into()),
+        (None, None) => return Err("resolution: give `spacing` [m] or `particles` (a count)".into()),
+        (Some(dx), None) => range("resolution.spacing", dx, 0.0, f64::MAX, true, "particle spacing in m")?,
+        (None, Some(n)) => {
+            if n == 0 {
+                return Err("resolution.particles = 0 is out of range [1, 100000000]; ask for at least one particle".into());
+            }
+            if n > 100_000_000 {
+                return Err(format!("resolution.particles = {n} is out of range [1, 100000000]"));
+            }
+        }
+    }
+
+    let n = &s.numerics;
+    range("numerics.smoothing_ratio", n.smoothing_ratio, 0.8, 4.0, false, "h/dx; 1.2-2.0 is usual")?;
+    range("numerics.cfl", n.cfl, 0.0, 1.0, true, "0.25 is safe for weakly compressible SPH")?;
+    if let Some(c) = n.sound_speed {
+        range("numerics.sound_speed", c, 0.0, 1.0e5, true, "artificial sound speed in m/s")?;
+    }
+    range("numerics.sound_speed_factor", n.sound_speed_factor, 1.0, 1.0e3, false, "10 keeps compression near 1 %")?;
+    range("numerics.eos_exponent", n.eos_exponent, 1.0, 10.0, false, "Tait exponent; 7 for water")?;
+    range("numerics.artificial_viscosity", n.artificial_viscosity, 0.0, 10.0, false, "Monaghan alpha; 0.01-0.1 is usual")?;
+    if let Some(v) = n.max_speed {
+        range("numerics.max_speed", v, 0.0, 1.0e6, true, "divergence limit in m/s")?;
+    }
+
+    let o = &s.output;
+    range("output.end_time", o.end_time, 0.0, 1.0e6, true, "simulated seconds")?;
+    range("output.frame_every", o.frame_every, 0.0, 1.0e6, true, "seconds between particle frames")?;
+    if let Some(de) = o.diagnostics_every {
+        range("output.diagnostics_every", de, 0.0, o.frame_every, true, "at most output.frame_every")?;
+    }
+    vec3("output.front_direction", o.front_direction)?;
+    let f = o.front_direction;
+    if (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt() < 1e-12 {
+        return Err("output.front_direction must be a non-zero vector".into());
+    }
+    Ok(())
+}

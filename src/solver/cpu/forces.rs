@@ -1,0 +1,106 @@
+//! Accelerations of fluid particles (`shaders/forces.wgsl`):
+//!
+//! - pressure, interface-robust form (Hu & Adams 2006; Adami et al. 2012):
+//!   m_i a_i = -sum_j (V_i^2 + V_j^2) p~_ij dW/dr e_ij, p~_ij = (rho_j p_i + rho_i p_j)/(rho_i + rho_j);
+//! - laminar viscosity, Morris et al. (1997) first-derivative form:
+//!   m_i a_i = sum_j V_i V_j (mu_i + mu_j) (x_ij . grad W)/(r^2 + 0.01 h^2) v_ij;
+//! - optional artificial viscosity (Monaghan 1992), alpha c0 h, on approaching pairs;
+//! - gravity.
+//!
+//! Walls take part with their Adami pressure; in the viscous terms with their ghost
+//! velocity (no-slip) or not at all (free-slip).
+
+use super::neighbors::{CellTable, for_each_neighbor};
+use crate::model::Params;
+use crate::scene::Slip;
+use rayon::prelude::*;
+
+/// Fluid state the force pass reads (sorted order).
+pub struct FluidView<'a> {
+    pub pos: &'a [[f64; 3]],
+    pub vel: &'a [[f64; 3]],
+    pub sigma: &'a [f64],
+    pub rho: &'a [f64],
+    pub p: &'a [f64],
+    pub cells: &'a CellTable,
+}
+
+/// Wall state the force pass reads.
+pub struct WallView<'a> {
+    pub pos: &'a [[f64; 3]],
+    pub vel: &'a [[f64; 3]],
+    pub rho: &'a [f64],
+    pub p: &'a [f64],
+    pub cells: &'a CellTable,
+}
+
+/// Contribution of one pair to m_i a_i (without gravity).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn pair_force(
+    params: &Params,
+    dw: f64,
+    d: [f64; 3],
+    r: f64,
+    (vi, rho_i, p_i, v_i): (f64, f64, f64, [f64; 3]),
+    (vj, rho_j, p_j, v_j): (f64, f64, f64, [f64; 3]),
+    viscous: bool,
+) -> [f64; 3] {
+    if r <= 0.0 {
+        return [0.0; 3];
+    }
+    let e = d.map(|c| c / r);
+    let p_ij = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
+    let fp = -(vi * vi + vj * vj) * p_ij * dw;
+    let mut f = e.map(|c| fp * c);
+    if viscous {
+        let v = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
+        let eta2 = 0.01 * params.h * params.h;
+        let denom = r * r + eta2;
+        // Laminar: mu = rho0 nu on both sides (one material).
+        let mu = params.rho0 * params.nu;
+        let lam = vi * vj * 2.0 * mu * (r * dw) / denom;
+        for a in 0..3 {
+            f[a] += lam * v[a];
+        }
+        // Artificial: only for approaching pairs.
+        let vx = v[0] * d[0] + v[1] * d[1] + v[2] * d[2];
+        if params.alpha > 0.0 && vx < 0.0 {
+            let mu_ij = params.h * vx / denom;
+            let rho_bar = 0.5 * (rho_i + rho_j);
+            let pi_ij = -params.alpha * params.c0 * mu_ij / rho_bar;
+            let (mi, mj) = (rho_i * vi, rho_j * vj);
+            let fa = -mi * mj * pi_ij * dw;
+            for a in 0..3 {
+                f[a] += fa * e[a];
+            }
+        }
+    }
+    f
+}
+
+pub fn forces(params: &Params, fluid: &FluidView, wall: &WallView, acc: &mut [[f64; 3]]) {
+    let kernel = params.kernel();
+    let v0 = params.volume0;
+    let wall_viscous = params.slip == Slip::NoSlip;
+    acc.par_iter_mut().enumerate().for_each(|(i, ai)| {
+        let me = (1.0 / fluid.sigma[i], fluid.rho[i], fluid.p[i], fluid.vel[i]);
+        let mut f = [0.0; 3];
+        for_each_neighbor(params, fluid.cells, fluid.pos, fluid.pos[i], |j, d, r| {
+            let other = (1.0 / fluid.sigma[j], fluid.rho[j], fluid.p[j], fluid.vel[j]);
+            let fij = pair_force(params, kernel.dw_dr(r), d, r, me, other, true);
+            for a in 0..3 {
+                f[a] += fij[a];
+            }
+        });
+        for_each_neighbor(params, wall.cells, wall.pos, fluid.pos[i], |w, d, r| {
+            let other = (v0, wall.rho[w], wall.p[w], wall.vel[w]);
+            let fiw = pair_force(params, kernel.dw_dr(r), d, r, me, other, wall_viscous);
+            for a in 0..3 {
+                f[a] += fiw[a];
+            }
+        });
+        let m = params.mass;
+        *ai = [0, 1, 2].map(|a| f[a] / m + params.gravity[a]);
+    });
+}

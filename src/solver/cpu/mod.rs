@@ -1,0 +1,222 @@
+//! The CPU reference solver: the same discretisation as the GPU shaders, in f64, written
+//! to be read. Each pass is a function with the same name as its WGSL file, so the two can
+//! be compared line by line; tests use this backend as the oracle for the GPU.
+
+pub mod density;
+pub mod forces;
+pub mod integrate;
+pub mod neighbors;
+pub mod reduce;
+pub mod wall_pressure;
+
+use self::forces::{FluidView, WallView};
+use self::neighbors::{CellTable, cell_ranges, sort_permutation};
+use super::{Advance, Backend, BackendInfo, Failure, Reduction};
+use crate::Result;
+use crate::model::Params;
+use crate::record::ParticleFrame;
+use crate::scene::Resolved;
+
+/// Fluid and wall state in f64. Fluid arrays are kept sorted by cell key.
+pub struct CpuSolver {
+    params: Params,
+    pos: Vec<[f64; 3]>,
+    vel: Vec<[f64; 3]>,
+    acc: Vec<[f64; 3]>,
+    id: Vec<u32>,
+    sigma: Vec<f64>,
+    rho: Vec<f64>,
+    p: Vec<f64>,
+    cells: CellTable,
+    /// Sorted index of each particle id (for reductions and frames in id order).
+    order: Vec<u32>,
+    wall_pos: Vec<[f64; 3]>,
+    wall_id: Vec<u32>,
+    wall_cells: CellTable,
+    wall_p: Vec<f64>,
+    wall_rho: Vec<f64>,
+    wall_vel: Vec<[f64; 3]>,
+}
+
+impl CpuSolver {
+    /// Builds the state and evaluates the initial accelerations.
+    pub fn new(res: &Resolved) -> CpuSolver {
+        let params = res.params.clone();
+        let n_cells = params.grid.cell_count() as usize;
+        // Walls never move: sort them by cell once.
+        let wall_keys: Vec<u32> = res.wall_pos.iter().map(|&x| params.grid.key(x)).collect();
+        let wall_perm = sort_permutation(&wall_keys);
+        let wall_pos: Vec<[f64; 3]> = wall_perm.iter().map(|&k| res.wall_pos[k as usize]).collect();
+        let sorted_wall_keys: Vec<u32> = wall_perm.iter().map(|&k| wall_keys[k as usize]).collect();
+        let mut wall_cells = CellTable::default();
+        cell_ranges(&sorted_wall_keys, n_cells, &mut wall_cells);
+        let n = res.fluid_pos.len();
+        let nw = wall_pos.len();
+        let mut s = CpuSolver {
+            params,
+            pos: res.fluid_pos.clone(),
+            vel: res.fluid_vel.clone(),
+            acc: vec![[0.0; 3]; n],
+            id: (0..n as u32).collect(),
+            sigma: vec![0.0; n],
+            rho: vec![0.0; n],
+            p: vec![0.0; n],
+            cells: CellTable::default(),
+            order: vec![0; n],
+            wall_pos,
+            wall_id: wall_perm,
+            wall_cells,
+            wall_p: vec![0.0; nw],
+            wall_rho: vec![0.0; nw],
+            wall_vel: vec![[0.0; 3]; nw],
+        };
+        s.evaluate();
+        s
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// Neighbour search, density, wall pressure and forces at the current positions.
+    fn evaluate(&mut self) {
+        let prm = &self.params;
+        // cell_keys + radix sort + reorder.
+        let keys: Vec<u32> = self.pos.iter().map(|&x| prm.grid.key(x)).collect();
+        let perm = sort_permutation(&keys);
+        let gather3 = |v: &[[f64; 3]]| -> Vec<[f64; 3]> { perm.iter().map(|&k| v[k as usize]).collect() };
+        self.pos = gather3(&self.pos);
+        self.vel = gather3(&self.vel);
+        self.id = perm.iter().map(|&k| self.id[k as usize]).collect();
+        let sorted_keys: Vec<u32> = perm.iter().map(|&k| keys[k as usize]).collect();
+        cell_ranges(&sorted_keys, prm.grid.cell_count() as usize, &mut self.cells);
+        for (i, &id) in self.id.iter().enumerate() {
+            self.order[id as usize] = i as u32;
+        }
+
+        density::density(prm, &self.pos, &self.cells, &self.wall_pos, &self.wall_cells, &mut self.sigma, &mut self.rho, &mut self.p);
+        wall_pressure::wall_pressure(
+            prm,
+            &self.wall_pos,
+            &self.pos,
+            &self.vel,
+            &self.rho,
+            &self.p,
+            &self.cells,
+            &mut self.wall_p,
+            &mut self.wall_rho,
+            &mut self.wall_vel,
+        );
+        let fluid = FluidView { pos: &self.pos, vel: &self.vel, sigma: &self.sigma, rho: &self.rho, p: &self.p, cells: &self.cells };
+        let wall = WallView { pos: &self.wall_pos, vel: &self.wall_vel, rho: &self.wall_rho, p: &self.wall_p, cells: &self.wall_cells };
+        forces::forces(prm, &fluid, &wall, &mut self.acc);
+    }
+
+    /// One kick-drift-kick step of at most `remaining` seconds. Order of passes (the GPU
+    /// encodes the same): reduce -> dt -> kick_drift -> cell_keys/sort/reorder ->
+    /// density -> wall_pressure -> forces -> kick. Returns the dt taken, or the failure.
+    pub fn step(&mut self, remaining: f64) -> std::result::Result<f64, Failure> {
+        let r = self.reduce_state();
+        if let Some((particle, cause)) = r.bad {
+            return Err(Failure { particle, cause, steps_before: 0 });
+        }
+        let dt = Params::next_dt(remaining, self.params.dt_limit(r.speed_max, r.accel_max));
+        if dt <= 0.0 {
+            return Ok(0.0);
+        }
+        integrate::kick_drift(&self.params, dt, &mut self.pos, &mut self.vel, &self.acc);
+        self.evaluate();
+        integrate::kick(dt, &mut self.vel, &self.acc);
+        Ok(dt)
+    }
+
+    fn reduce_state(&self) -> Reduction {
+        reduce::reduce(&self.params, &self.pos, &self.vel, &self.acc, &self.rho, &self.id, &self.order)
+    }
+}
+
+impl Backend for CpuSolver {
+    fn info(&self) -> BackendInfo {
+        BackendInfo {
+            name: "cpu".into(),
+            adapter: format!("CPU reference, {} rayon threads", rayon::current_num_threads()),
+            driver: "none".into(),
+            precision: "f64".into(),
+        }
+    }
+
+    fn fluid_count(&self) -> usize {
+        self.pos.len()
+    }
+
+    fn advance(&mut self, remaining: f64, max_steps: u32) -> Result<Advance> {
+        let mut adv = Advance { elapsed: 0.0, steps: 0, last_dt: 0.0, reached: false, failure: None };
+        for _ in 0..max_steps {
+            let left = remaining - adv.elapsed;
+            match self.step(left) {
+                Ok(dt) if dt > 0.0 => {
+                    adv.reached = dt >= left;
+                    adv.elapsed += dt;
+                    adv.steps += 1;
+                    adv.last_dt = dt;
+                    if adv.reached {
+                        break;
+                    }
+                }
+                Ok(_) => {
+                    adv.reached = true;
+                    break;
+                }
+                Err(f) => {
+                    adv.failure = Some(Failure { steps_before: adv.steps, ..f });
+                    break;
+                }
+            }
+        }
+        Ok(adv)
+    }
+
+    fn reduce(&mut self) -> Result<Reduction> {
+        Ok(self.reduce_state())
+    }
+
+    fn frame(&mut self, t: f64, step: u64) -> Result<ParticleFrame> {
+        let n = self.pos.len();
+        let mut fr = ParticleFrame {
+            t,
+            step,
+            id: (0..n as u32).collect(),
+            position: Vec::with_capacity(n),
+            velocity: Vec::with_capacity(n),
+            density: Vec::with_capacity(n),
+            pressure: Vec::with_capacity(n),
+            phase: vec![0; n],
+        };
+        for &k in &self.order {
+            let i = k as usize;
+            fr.position.push(self.pos[i].map(|c| c as f32));
+            fr.velocity.push(self.vel[i].map(|c| c as f32));
+            fr.density.push(self.rho[i] as f32);
+            fr.pressure.push(self.p[i] as f32);
+        }
+        Ok(fr)
+    }
+
+    fn boundary(&mut self) -> Result<ParticleFrame> {
+        let nw = self.wall_pos.len();
+        let mut by_id: Vec<usize> = vec![0; nw];
+        for (i, &id) in self.wall_id.iter().enumerate() {
+            by_id[id as usize] = i;
+        }
+        Ok(ParticleFrame {
+            t: 0.0,
+            step: 0,
+            id: (0..nw as u32).collect(),
+            position: by_id.iter().map(|&i| self.wall_pos[i].map(|c| c as f32)).collect(),
+            velocity: vec![[0.0; 3]; nw],
+            density: by_id.iter().map(|&i| self.wall_rho[i] as f32).collect(),
+            pressure: by_id.iter().map(|&i| self.wall_p[i] as f32).collect(),
+            phase: vec![0; nw],
+        })
+    }
+}

@@ -1,0 +1,180 @@
+//! The run loop shared by both backends: advance to each sample time, record diagnostics
+//! and frames, guard against divergence, honour SIGINT. Time is kept here in f64; backends
+//! clip their last step so every sample lands exactly on its time.
+
+use super::{Backend, Diagnostics, Failure, FailureCause};
+use crate::record::LogWriter;
+use crate::scene::Resolved;
+use crate::{Error, Result};
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Largest number of steps submitted between two looks at the clock: bounds how late a
+/// divergence or SIGINT is noticed, while keeping a GPU busy.
+pub const MAX_BATCH: u32 = 64;
+
+/// Progress reports from the loop (the CLI draws a bar from them).
+pub trait Progress {
+    fn update(&self, t: f64, step: u64, dt: f64);
+}
+
+/// Nothing to show.
+pub struct NoProgress;
+impl Progress for NoProgress {
+    fn update(&self, _: f64, _: u64, _: f64) {}
+}
+
+/// How a run ended.
+#[derive(Clone, Debug)]
+pub struct RunSummary {
+    pub steps: u64,
+    pub t: f64,
+    pub samples: usize,
+    pub frames: usize,
+}
+
+/// Sample times: the union of the diagnostics and frame grids up to `end`, each exactly
+/// representable as k * interval so two runs agree on them.
+pub fn sample_times(end: f64, diag_every: f64, frame_every: f64) -> Vec<(f64, bool)> {
+    let mut times: Vec<(f64, bool)> = Vec::new();
+    let n_diag = (end / diag_every * (1.0 + 1e-12)).floor() as u64;
+    let n_frame = (end / frame_every * (1.0 + 1e-12)).floor() as u64;
+    for k in 1..=n_diag {
+        times.push((k as f64 * diag_every, false));
+    }
+    for k in 1..=n_frame {
+        times.push((k as f64 * frame_every, true));
+    }
+    times.push((end, true));
+    times.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut merged: Vec<(f64, bool)> = Vec::new();
+    for (t, frame) in times {
+        match merged.last_mut() {
+            Some(last) if (t - last.0).abs() <= 1e-9 * end => last.1 |= frame,
+            _ => merged.push((t, frame)),
+        }
+    }
+    merged
+}
+
+/// Runs `backend` through the resolved scene, writing into `log`. The log is finished in
+/// every case (completed, diverged, interrupted).
+pub fn run(
+    backend: &mut dyn Backend,
+    res: &Resolved,
+    mut log: LogWriter,
+    progress: &dyn Progress,
+    interrupt: &AtomicBool,
+) -> Result<RunSummary> {
+    let mut reached = (0u64, 0.0f64);
+    let result = run_inner(backend, res, &mut log, progress, interrupt, &mut reached);
+    let mut outcome = BTreeMap::new();
+    let (status, reason) = match &result {
+        Ok(_) => ("completed", String::new()),
+        Err(Error::Diverged(m)) => ("diverged", m.clone()),
+        Err(Error::Interrupted) => ("interrupted", "SIGINT".to_string()),
+        Err(e) => ("failed", e.to_string()),
+    };
+    outcome.insert("status".to_string(), status.to_string());
+    outcome.insert("reason".to_string(), reason);
+    let (steps, t) = reached;
+    outcome.insert("final_step".to_string(), steps.to_string());
+    outcome.insert("final_time".to_string(), format!("{t}"));
+    // A failure to finish the log outranks the run's own result only when it succeeded.
+    let fin = log.write_outcome(&outcome).and_then(|_| log.finish());
+    match (result, fin) {
+        (Ok(s), Ok(())) => Ok(s),
+        (Ok(_), Err(e)) => Err(e),
+        (Err(e), _) => Err(e),
+    }
+}
+
+fn run_inner(
+    backend: &mut dyn Backend,
+    res: &Resolved,
+    log: &mut LogWriter,
+    progress: &dyn Progress,
+    interrupt: &AtomicBool,
+    reached: &mut (u64, f64),
+) -> Result<RunSummary> {
+    let params = &res.params;
+    let n = backend.fluid_count();
+    log.write_boundary(&backend.boundary()?)?;
+    let mut t = 0.0;
+    let mut step: u64 = 0;
+    let mut last_dt = 0.0;
+    let mut summary = RunSummary { steps: 0, t: 0.0, samples: 0, frames: 0 };
+    let record = |backend: &mut dyn Backend, log: &mut LogWriter, t: f64, step: u64, dt: f64, frame: bool, summary: &mut RunSummary| -> Result<()> {
+        let r = backend.reduce()?;
+        let d = r.diagnostics(params, n, step, t, dt);
+        if let Some((id, cause)) = r.bad {
+            return Err(diverged(res, step, t, Failure { particle: id, cause, steps_before: 0 }, &r));
+        }
+        check_finite(&d, step)?;
+        log.write_diagnostics(&d)?;
+        summary.samples += 1;
+        if frame {
+            log.write_frame(&backend.frame(t, step)?)?;
+            summary.frames += 1;
+        }
+        Ok(())
+    };
+    record(backend, log, 0.0, 0, 0.0, true, &mut summary)?;
+    for (target, frame) in sample_times(res.end_time, res.diagnostics_every, res.frame_every) {
+        while t < target {
+            if interrupt.load(Ordering::SeqCst) {
+                return Err(Error::Interrupted);
+            }
+            let remaining = target - t;
+            let guess = if last_dt > 0.0 { (remaining / last_dt).ceil() as u32 } else { 1 };
+            let adv = backend.advance(remaining, guess.clamp(1, MAX_BATCH))?;
+            step += adv.steps as u64;
+            t += adv.elapsed;
+            if adv.last_dt > 0.0 {
+                last_dt = adv.last_dt;
+            }
+            if let Some(f) = adv.failure {
+                let r = backend.reduce()?;
+                return Err(diverged(res, step, t, f, &r));
+            }
+            // The step that reached the target was clipped to it: snap away rounding.
+            if adv.reached || adv.steps == 0 {
+                t = target;
+            }
+            *reached = (step, t);
+            progress.update(t, step, last_dt);
+        }
+        record(backend, log, t, step, last_dt, frame, &mut summary)?;
+    }
+    summary.steps = step;
+    summary.t = t;
+    Ok(summary)
+}
+
+fn check_finite(d: &Diagnostics, step: u64) -> Result<()> {
+    let v = serde_json::to_value(d).map_err(|e| Error::Internal(e.to_string()))?;
+    if let Some(map) = v.as_object() {
+        for (k, x) in map {
+            if x.is_null() || x.as_f64().is_some_and(|f| !f.is_finite()) {
+                return Err(Error::Diverged(format!("diverged at step {step}: diagnostic {k} is not finite")));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn diverged(res: &Resolved, step: u64, t: f64, f: Failure, r: &super::Reduction) -> Error {
+    let p = &res.params;
+    let what = match f.cause {
+        FailureCause::NonFinite => "has a NaN or infinite position, velocity or acceleration".to_string(),
+        FailureCause::TooFast => format!(
+            "moves faster than the limit {:.3} m/s (numerics.max_speed, default the sound speed); fastest speed {:.3} m/s",
+            p.max_speed, r.speed_max
+        ),
+        FailureCause::LeftDomain => "passed through a wall and left the domain".to_string(),
+    };
+    Error::Diverged(format!(
+        "diverged at step {step} (t = {t:.6} s): particle {} {what}; the log holds every sample before it. Try a smaller numerics.cfl (now {}), a larger numerics.sound_speed_factor, or some numerics.artificial_viscosity",
+        f.particle, p.cfl
+    ))
+}

@@ -1,0 +1,129 @@
+//! The uniform parameter block, laid out exactly as `struct Params` in
+//! `shaders/common.wgsl` (16-byte aligned vectors first, then scalars).
+
+use crate::model::Params;
+use crate::scene::Slip;
+use bytemuck::{Pod, Zeroable};
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct GpuParams {
+    pub n_fluid: u32,
+    pub n_wall: u32,
+    pub n_cells: u32,
+    pub no_slip: u32,
+    pub dims: [u32; 4],
+    pub periodic: [u32; 4],
+    pub off_lo: [i32; 4],
+    pub off_hi: [i32; 4],
+    pub grid_origin: [f32; 4],
+    pub cell_size: [f32; 4],
+    pub domain_min: [f32; 4],
+    pub domain_max: [f32; 4],
+    pub domain_len: [f32; 4],
+    pub gravity: [f32; 4],
+    pub front_dir: [f32; 4],
+    pub h: f32,
+    pub kernel_norm: f32,
+    pub mass: f32,
+    pub volume0: f32,
+    pub rho0: f32,
+    pub eos_b: f32,
+    pub gamma: f32,
+    pub c0: f32,
+    pub mu: f32,
+    pub alpha: f32,
+    pub cfl: f32,
+    pub max_speed: f32,
+    pub nu: f32,
+    pub wall_thickness: f32,
+    pub clamp_negative: u32,
+    pub support2: f32,
+}
+
+fn v4(a: [f64; 3]) -> [f32; 4] {
+    [a[0] as f32, a[1] as f32, a[2] as f32, 0.0]
+}
+
+impl GpuParams {
+    pub fn new(p: &Params, n_fluid: u32, n_wall: u32) -> GpuParams {
+        let g = &p.grid;
+        let mut off_lo = [-1i32; 4];
+        let mut off_hi = [1i32; 4];
+        for a in 0..3 {
+            // Mirrors axis_offsets in src/solver/cpu/neighbors.rs.
+            if p.periodic[a] && g.dims[a] < 3 {
+                off_lo[a] = 0;
+                off_hi[a] = g.dims[a] as i32 - 1;
+            }
+        }
+        off_lo[3] = 0;
+        off_hi[3] = 0;
+        let kernel = p.kernel();
+        let tait = p.tait();
+        GpuParams {
+            n_fluid,
+            n_wall,
+            n_cells: g.cell_count() as u32,
+            no_slip: (p.slip == Slip::NoSlip) as u32,
+            dims: [g.dims[0], g.dims[1], g.dims[2], 0],
+            periodic: [p.periodic[0] as u32, p.periodic[1] as u32, p.periodic[2] as u32, 0],
+            off_lo,
+            off_hi,
+            grid_origin: v4(g.origin),
+            cell_size: v4(g.cell),
+            domain_min: v4(p.domain_min),
+            domain_max: v4(p.domain_max),
+            domain_len: v4(p.domain_len()),
+            gravity: v4(p.gravity),
+            front_dir: v4(p.front_dir),
+            h: p.h as f32,
+            kernel_norm: kernel.norm as f32,
+            mass: p.mass as f32,
+            volume0: p.volume0 as f32,
+            rho0: p.rho0 as f32,
+            eos_b: tait.b as f32,
+            gamma: p.gamma as f32,
+            c0: p.c0 as f32,
+            mu: (p.rho0 * p.nu) as f32,
+            alpha: p.alpha as f32,
+            cfl: p.cfl as f32,
+            max_speed: p.max_speed as f32,
+            nu: p.nu as f32,
+            wall_thickness: (p.wall_layers as f64 * p.dx) as f32,
+            clamp_negative: p.clamp_negative_pressure as u32,
+            support2: (4.0 * p.h * p.h) as f32,
+        }
+    }
+}
+
+/// The GPU clock, laid out as `struct Clock` in `shaders/common.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuClock {
+    pub remaining: f32,
+    pub elapsed: f32,
+    pub dt: f32,
+    pub last_dt: f32,
+    pub steps: u32,
+    pub fail_code: u32,
+    pub fail_id: u32,
+    pub fail_steps: u32,
+}
+
+/// The reduction record, laid out as `struct Partial` in `shaders/reduction.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuPartial {
+    pub mass: f32,
+    pub kinetic: f32,
+    pub potential: f32,
+    pub compression_sum: f32,
+    pub compression_max: f32,
+    pub speed_max: f32,
+    pub accel_max: f32,
+    pub front_max: f32,
+    pub bad_id: u32,
+    pub bad_code: u32,
+    pub pad: [u32; 2],
+}

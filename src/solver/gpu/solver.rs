@@ -1,0 +1,396 @@
+//! The GPU solver: buffers, pipelines and the per-step command stream. Each pass is one
+//! WGSL file (see [`super::shaders`]) mirroring the CPU function of the same name; the step
+//! order is the CPU reference's ([`crate::solver::cpu::CpuSolver::step`]). A batch of steps
+//! is recorded into one command buffer: the time step is chosen on the GPU by the
+//! reduction, so nothing is read back until the batch ends (then only the 32-byte clock).
+
+use super::context::{GpuContext, dispatch_1d, grid_1d};
+use super::params::{GpuClock, GpuParams, GpuPartial};
+use super::shaders::{self, pass_source, reduction_source};
+use super::sort::RadixSorter;
+use crate::model::Params;
+use crate::record::ParticleFrame;
+use crate::scene::Resolved;
+use crate::solver::cpu::neighbors::{CellTable, cell_ranges, sort_permutation};
+use crate::solver::{Advance, Backend, BackendInfo, Failure, FailureCause, Reduction};
+use crate::{Error, Result};
+
+const WG: u32 = 64;
+const RG: u32 = 256;
+
+/// One compute pass: pipeline, bind group and how many items it covers.
+struct Pass {
+    pipeline: wgpu::ComputePipeline,
+    bind: wgpu::BindGroup,
+    items: u32,
+    workgroup: u32,
+}
+
+impl Pass {
+    fn record(&self, cp: &mut wgpu::ComputePass) {
+        cp.set_pipeline(&self.pipeline);
+        cp.set_bind_group(0, &self.bind, &[]);
+        dispatch_1d(cp, self.items, self.workgroup);
+    }
+}
+
+pub struct GpuSolver {
+    ctx: GpuContext,
+    params: Params,
+    n: u32,
+    nw: u32,
+    // Fluid state (sorted by cell).
+    pos: wgpu::Buffer,
+    vel: wgpu::Buffer,
+    ids: wgpu::Buffer,
+    dens: wgpu::Buffer,
+    pos_tmp: wgpu::Buffer,
+    vel_tmp: wgpu::Buffer,
+    ids_tmp: wgpu::Buffer,
+    cells: wgpu::Buffer,
+    // Walls (sorted once on the CPU) and their state.
+    wall_state: wgpu::Buffer,
+    wall_pos_host: Vec<[f32; 4]>,
+    wall_id: Vec<u32>,
+    // Clock and reduction result.
+    clock: wgpu::Buffer,
+    result: wgpu::Buffer,
+    sorter: RadixSorter,
+    cell_keys: Pass,
+    reorder: Pass,
+    cell_ranges: Pass,
+    density: Pass,
+    wall_pressure: Pass,
+    forces: Pass,
+    kick_drift: Pass,
+    kick: Pass,
+    reduce_partials: Pass,
+    finish_step: Pass,
+    finish_diag: Pass,
+}
+
+fn v4(x: [f64; 3]) -> [f32; 4] {
+    [x[0] as f32, x[1] as f32, x[2] as f32, 0.0]
+}
+
+impl GpuSolver {
+    /// Uploads the scene and evaluates the initial accelerations.
+    pub fn new(ctx: GpuContext, res: &Resolved) -> Result<GpuSolver> {
+        let params = res.params.clone();
+        let n = res.fluid_pos.len() as u32;
+        let nw = res.wall_pos.len() as u32;
+        check_memory(&ctx, n as u64, nw as u64, params.grid.cell_count())?;
+        let gp = GpuParams::new(&params, n, nw);
+        let uniform = ctx.uniform_buffer_init("params", std::slice::from_ref(&gp));
+
+        let pos_init: Vec<[f32; 4]> = res.fluid_pos.iter().map(|&x| v4(x)).collect();
+        let vel_init: Vec<[f32; 4]> = res.fluid_vel.iter().map(|&v| v4(v)).collect();
+        let ids_init: Vec<u32> = (0..n).collect();
+        let pos = ctx.storage_buffer_init("pos", &pos_init);
+        let vel = ctx.storage_buffer_init("vel", &vel_init);
+        let ids = ctx.storage_buffer_init("ids", &ids_init);
+        let acc = ctx.storage_buffer("acc", n as u64 * 16);
+        let dens = ctx.storage_buffer("dens", n as u64 * 16);
+        let pos_tmp = ctx.storage_buffer("pos_tmp", n as u64 * 16);
+        let vel_tmp = ctx.storage_buffer("vel_tmp", n as u64 * 16);
+        let ids_tmp = ctx.storage_buffer("ids_tmp", n as u64 * 4);
+        let keys = ctx.storage_buffer("keys", n as u64 * 4);
+        let n_cells = params.grid.cell_count();
+        let cells = ctx.storage_buffer("cells", n_cells * 8);
+
+        // Walls never move: sort them by cell once, here, with the CPU reference's code.
+        let wall_keys: Vec<u32> = res.wall_pos.iter().map(|&x| params.grid.key(x)).collect();
+        let wall_id = sort_permutation(&wall_keys);
+        let wall_pos_host: Vec<[f32; 4]> = wall_id.iter().map(|&k| v4(res.wall_pos[k as usize])).collect();
+        let sorted_wall_keys: Vec<u32> = wall_id.iter().map(|&k| wall_keys[k as usize]).collect();
+        let mut table = CellTable::default();
+        cell_ranges(&sorted_wall_keys, n_cells as usize, &mut table);
+        let wall_cells_host: Vec<u32> = table.start.iter().zip(&table.end).flat_map(|(&s, &e)| [s, e]).collect();
+        let wall_pos = ctx.storage_buffer_init("wall_pos", &nonempty(&wall_pos_host, [0.0; 4]));
+        let wall_cells = ctx.storage_buffer_init("wall_cells", &wall_cells_host);
+        let wall_state = ctx.storage_buffer("wall_state", (nw.max(1) as u64) * 32);
+
+        let clock = ctx.storage_buffer_init("clock", &[GpuClock::default()]);
+        let (gx, gy) = grid_1d(n, RG);
+        let partials = ctx.storage_buffer("partials", (gx as u64 * gy as u64).max(1) * 48);
+        let result = ctx.storage_buffer("result", 48);
+
+        let sorter = RadixSorter::new(&ctx, &keys, n, params.grid.key_bits())?;
+
+        let k = params.kernel;
+        let make = |name: &str, src: String, entry: &str, bufs: &[&wgpu::Buffer], items: u32, wg: u32| -> Result<Pass> {
+            let pipeline = ctx.compute_pipeline(name, &src, entry)?;
+            let bind = ctx.bind_group(&pipeline, bufs);
+            Ok(Pass { pipeline, bind, items, workgroup: wg })
+        };
+        let u = &uniform;
+        let cell_keys = make("cell_keys", pass_source(k, shaders::CELL_KEYS), "main", &[u, &pos, &keys], n, WG)?;
+        let reorder = make(
+            "reorder",
+            pass_source(k, shaders::REORDER),
+            "main",
+            &[u, sorter.permutation(), &pos, &vel, &ids, &pos_tmp, &vel_tmp, &ids_tmp],
+            n,
+            WG,
+        )?;
+        let cell_ranges_pass =
+            make("cell_ranges", pass_source(k, shaders::CELL_RANGES), "main", &[u, sorter.sorted_keys(), &cells], n, WG)?;
+        let density = make(
+            "density",
+            pass_source(k, shaders::DENSITY),
+            "main",
+            &[u, &pos, &cells, &wall_pos, &wall_cells, &dens],
+            n,
+            WG,
+        )?;
+        let wall_pressure = make(
+            "wall_pressure",
+            pass_source(k, shaders::WALL_PRESSURE),
+            "main",
+            &[u, &wall_pos, &pos, &vel, &dens, &cells, &wall_state],
+            nw,
+            WG,
+        )?;
+        let forces = make(
+            "forces",
+            pass_source(k, shaders::FORCES),
+            "main",
+            &[u, &pos, &vel, &dens, &cells, &wall_pos, &wall_state, &wall_cells, &acc],
+            n,
+            WG,
+        )?;
+        let kick_drift = make("kick_drift", pass_source(k, shaders::KICK_DRIFT), "main", &[u, &clock, &acc, &pos, &vel], n, WG)?;
+        let kick = make("kick", pass_source(k, shaders::KICK), "main", &[u, &clock, &acc, &vel], n, WG)?;
+        let reduce_partials = make(
+            "reduce_partials",
+            reduction_source(shaders::REDUCE_PARTIALS),
+            "main",
+            &[u, &pos, &vel, &acc, &dens, &ids, &partials],
+            n,
+            RG,
+        )?;
+        let finish_src = reduction_source(shaders::REDUCE_FINISH);
+        let finish_step = make("finish_step", finish_src.clone(), "finish_step", &[u, &partials, &result, &clock], 1, RG)?;
+        let finish_diag = make("finish_diag", finish_src, "finish_diag", &[u, &partials, &result], 1, RG)?;
+
+        if let Some(e) = ctx.take_error() {
+            return Err(Error::Internal(format!("GPU setup failed: {e}")));
+        }
+        let solver = GpuSolver {
+            ctx,
+            params,
+            n,
+            nw,
+            pos,
+            vel,
+            ids,
+            dens,
+            pos_tmp,
+            vel_tmp,
+            ids_tmp,
+            cells,
+            wall_state,
+            wall_pos_host,
+            wall_id,
+            clock,
+            result,
+            sorter,
+            cell_keys,
+            reorder,
+            cell_ranges: cell_ranges_pass,
+            density,
+            wall_pressure,
+            forces,
+            kick_drift,
+            kick,
+            reduce_partials,
+            finish_step,
+            finish_diag,
+        };
+        let mut enc = solver.encoder();
+        solver.encode_evaluate(&mut enc);
+        solver.submit(enc)?;
+        Ok(solver)
+    }
+
+    pub fn context(&self) -> &GpuContext {
+        &self.ctx
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    fn encoder(&self) -> wgpu::CommandEncoder {
+        self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("powder step") })
+    }
+
+    fn submit(&self, enc: wgpu::CommandEncoder) -> Result<()> {
+        self.ctx.queue.submit(Some(enc.finish()));
+        match self.ctx.take_error() {
+            Some(e) => Err(Error::Gpu(format!("GPU error: {e}"))),
+            None => Ok(()),
+        }
+    }
+
+    /// Neighbour search, density, wall pressure and forces (CpuSolver::evaluate).
+    fn encode_evaluate(&self, enc: &mut wgpu::CommandEncoder) {
+        {
+            let mut cp = enc.begin_compute_pass(&Default::default());
+            self.cell_keys.record(&mut cp);
+        }
+        self.sorter.encode(enc);
+        {
+            let mut cp = enc.begin_compute_pass(&Default::default());
+            self.reorder.record(&mut cp);
+        }
+        enc.copy_buffer_to_buffer(&self.pos_tmp, 0, &self.pos, 0, self.pos.size());
+        enc.copy_buffer_to_buffer(&self.vel_tmp, 0, &self.vel, 0, self.vel.size());
+        enc.copy_buffer_to_buffer(&self.ids_tmp, 0, &self.ids, 0, self.ids.size());
+        enc.clear_buffer(&self.cells, 0, None);
+        let mut cp = enc.begin_compute_pass(&Default::default());
+        self.cell_ranges.record(&mut cp);
+        self.density.record(&mut cp);
+        self.wall_pressure.record(&mut cp);
+        self.forces.record(&mut cp);
+    }
+
+    /// One kick-drift-kick step, dt chosen on the GPU (CpuSolver::step).
+    fn encode_step(&self, enc: &mut wgpu::CommandEncoder) {
+        {
+            let mut cp = enc.begin_compute_pass(&Default::default());
+            self.reduce_partials.record(&mut cp);
+            self.finish_step.record(&mut cp);
+            self.kick_drift.record(&mut cp);
+        }
+        self.encode_evaluate(enc);
+        let mut cp = enc.begin_compute_pass(&Default::default());
+        self.kick.record(&mut cp);
+    }
+
+    fn read_vec4(&self, buf: &wgpu::Buffer, n: u32) -> Result<Vec<[f32; 4]>> {
+        self.ctx.read_buffer::<[f32; 4]>(buf, 0, n as usize)
+    }
+}
+
+/// Refuses up front a scene whose buffers exceed the adapter's limits.
+fn check_memory(ctx: &GpuContext, n: u64, nw: u64, cells: u64) -> Result<()> {
+    // The largest single buffers: 16-byte vectors per particle, two u32 per cell.
+    let _ = nw;
+    let largest = (n * 16).max(cells * 8);
+    let lim = &ctx.limits;
+    if largest > lim.max_storage_buffer_binding_size || largest > lim.max_buffer_size {
+        return Err(Error::Gpu(format!(
+            "{n} fluid particles and {cells} grid cells need a {largest}-byte GPU buffer but {} allows {} bytes per buffer; use fewer particles (--particles) or --backend cpu",
+            ctx.adapter_info.name,
+            lim.max_storage_buffer_binding_size.min(lim.max_buffer_size)
+        )));
+    }
+    Ok(())
+}
+
+fn nonempty<T: Copy>(v: &[T], fill: T) -> Vec<T> {
+    if v.is_empty() { vec![fill] } else { v.to_vec() }
+}
+
+impl Backend for GpuSolver {
+    fn info(&self) -> BackendInfo {
+        let i = &self.ctx.adapter_info;
+        BackendInfo {
+            name: "gpu".into(),
+            adapter: format!("{} [{:?}, {:?}]", i.name, i.backend, i.device_type),
+            driver: format!("{} {}", i.driver, i.driver_info).trim().to_string(),
+            precision: "f32".into(),
+        }
+    }
+
+    fn fluid_count(&self) -> usize {
+        self.n as usize
+    }
+
+    fn advance(&mut self, remaining: f64, max_steps: u32) -> Result<Advance> {
+        let start = GpuClock { remaining: remaining as f32, ..Default::default() };
+        self.ctx.queue.write_buffer(&self.clock, 0, bytemuck::bytes_of(&start));
+        let mut enc = self.encoder();
+        for _ in 0..max_steps {
+            self.encode_step(&mut enc);
+        }
+        self.submit(enc)?;
+        let c: GpuClock = self.ctx.read_buffer::<GpuClock>(&self.clock, 0, 1)?[0];
+        let failure = FailureCause::from_code(c.fail_code).map(|cause| Failure {
+            particle: c.fail_id,
+            cause,
+            steps_before: c.fail_steps,
+        });
+        Ok(Advance {
+            elapsed: c.elapsed as f64,
+            steps: c.steps,
+            last_dt: c.last_dt as f64,
+            reached: c.remaining <= 0.0,
+            failure,
+        })
+    }
+
+    fn reduce(&mut self) -> Result<Reduction> {
+        let mut enc = self.encoder();
+        {
+            let mut cp = enc.begin_compute_pass(&Default::default());
+            self.reduce_partials.record(&mut cp);
+            self.finish_diag.record(&mut cp);
+        }
+        self.submit(enc)?;
+        let r: GpuPartial = self.ctx.read_buffer::<GpuPartial>(&self.result, 0, 1)?[0];
+        Ok(Reduction {
+            mass: r.mass as f64,
+            kinetic: r.kinetic as f64,
+            potential: r.potential as f64,
+            compression_sum: r.compression_sum as f64,
+            compression_max: r.compression_max as f64,
+            speed_max: r.speed_max as f64,
+            accel_max: r.accel_max as f64,
+            front_max: r.front_max as f64,
+            bad: FailureCause::from_code(r.bad_code).map(|c| (r.bad_id, c)),
+        })
+    }
+
+    fn frame(&mut self, t: f64, step: u64) -> Result<ParticleFrame> {
+        let n = self.n;
+        let pos = self.read_vec4(&self.pos, n)?;
+        let vel = self.read_vec4(&self.vel, n)?;
+        let dens = self.read_vec4(&self.dens, n)?;
+        let ids: Vec<u32> = self.ctx.read_buffer::<u32>(&self.ids, 0, n as usize)?;
+        let mut slot = vec![0usize; n as usize];
+        for (i, &id) in ids.iter().enumerate() {
+            slot[id as usize] = i;
+        }
+        Ok(ParticleFrame {
+            t,
+            step,
+            id: (0..n).collect(),
+            position: slot.iter().map(|&i| [pos[i][0], pos[i][1], pos[i][2]]).collect(),
+            velocity: slot.iter().map(|&i| [vel[i][0], vel[i][1], vel[i][2]]).collect(),
+            density: slot.iter().map(|&i| dens[i][1]).collect(),
+            pressure: slot.iter().map(|&i| dens[i][2]).collect(),
+            phase: vec![0; n as usize],
+        })
+    }
+
+    fn boundary(&mut self) -> Result<ParticleFrame> {
+        let nw = self.nw as usize;
+        let state: Vec<[f32; 8]> = if nw > 0 { self.ctx.read_buffer::<[f32; 8]>(&self.wall_state, 0, nw)? } else { vec![] };
+        let mut slot = vec![0usize; nw];
+        for (i, &id) in self.wall_id.iter().enumerate() {
+            slot[id as usize] = i;
+        }
+        Ok(ParticleFrame {
+            t: 0.0,
+            step: 0,
+            id: (0..nw as u32).collect(),
+            position: slot.iter().map(|&i| [self.wall_pos_host[i][0], self.wall_pos_host[i][1], self.wall_pos_host[i][2]]).collect(),
+            velocity: vec![[0.0; 3]; nw],
+            density: slot.iter().map(|&i| state[i][4]).collect(),
+            pressure: slot.iter().map(|&i| state[i][3]).collect(),
+            phase: vec![0; nw],
+        })
+    }
+}

@@ -1,0 +1,59 @@
+//! Solvers: the GPU path (wgpu compute shaders) and the CPU reference (f64, rayon), behind
+//! one [`Backend`] trait so the run loop in [`driver`] is shared.
+//!
+//! Both backends take the same kick-drift-kick step (see [`cpu::CpuSolver::step`] for the
+//! order of passes) and report the same [`Reduction`] of the fluid state, from which the
+//! time step, the divergence guard and the diagnostics all come.
+
+pub mod cpu;
+pub mod diagnostics;
+pub mod driver;
+pub mod gpu;
+pub mod reduction;
+
+pub use diagnostics::Diagnostics;
+pub use reduction::{Failure, FailureCause, Reduction};
+
+use crate::Result;
+use crate::record::ParticleFrame;
+
+/// Facts about a backend, recorded in the log's `powder.run` metadata.
+#[derive(Clone, Debug)]
+pub struct BackendInfo {
+    /// `gpu` or `cpu`.
+    pub name: String,
+    pub adapter: String,
+    pub driver: String,
+    /// Floating-point precision of the state (`f32` or `f64`).
+    pub precision: String,
+}
+
+/// What one call to [`Backend::advance`] did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Advance {
+    /// Simulated time advanced [s].
+    pub elapsed: f64,
+    /// Steps that moved the state (steps with dt = 0 after reaching the target don't count).
+    pub steps: u32,
+    /// The last non-zero time step [s].
+    pub last_dt: f64,
+    /// The clipped last step landed exactly on `remaining`.
+    pub reached: bool,
+    /// Set when the divergence guard tripped; the state is the one that failed the check.
+    pub failure: Option<Failure>,
+}
+
+/// A solver for one resolved scene.
+pub trait Backend {
+    fn info(&self) -> BackendInfo;
+    fn fluid_count(&self) -> usize;
+    /// Takes up to `max_steps` steps, each clipped so that no more than `remaining` seconds
+    /// pass in total; stops early at a divergence.
+    fn advance(&mut self, remaining: f64, max_steps: u32) -> Result<Advance>;
+    /// The reduction of the current state (diagnostics and guard).
+    fn reduce(&mut self) -> Result<Reduction>;
+    /// The current particle state, ordered by particle id.
+    fn frame(&mut self, t: f64, step: u64) -> Result<ParticleFrame>;
+    /// The wall particles with their current pressure, ordered by id.
+    fn boundary(&mut self) -> Result<ParticleFrame>;
+}

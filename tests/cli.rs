@@ -1,0 +1,119 @@
+//! The command line as users meet it: exit codes, one-line errors, reproducible logs, the
+//! divergence guard. Runs the real binary.
+mod common;
+
+use common::*;
+use powder::record::LogReader;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn powder(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_powder"))
+        .args(args)
+        .current_dir(dir)
+        .env("SOURCE_DATE_EPOCH", "1700000000")
+        .output()
+        .expect("powder runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Bad input: exit 2, exactly one line on stderr that names the problem, no panic.
+fn assert_rejected(text: &str, expect: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("bad.toml"), text).unwrap();
+    let o = powder(dir.path(), &["simulate", "bad.toml", "-o", "out.mcap", "--backend", "cpu"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line expected, got: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains(expect), "`{expect}` not in: {err}");
+    assert!(err.contains("bad.toml"), "the file is named: {err}");
+}
+
+#[test]
+fn malformed_scenes_are_rejected_with_one_line() {
+    let good = scene_text("hydrostatic.toml", &[]);
+    assert_rejected("[domain\nmin = [0,0,0]", "bad.toml:1:");
+    assert_rejected(&good.replace("[material]", "[material]\ncolour = \"blue\""), "unknown field `colour`");
+    assert_rejected(&good.replace("density = 1000.0", "density = -1000.0"), "material.density = -1000");
+    assert_rejected(&good.replace("spacing = 0.004", "particles = 0"), "resolution.particles = 0");
+    assert_rejected(&good.replace("cfl = 0.25", "cfl = 7.0"), "numerics.cfl = 7");
+    assert_rejected(&good.replace("kernel = \"wendland-c2\"", "kernel = \"gaussian\""), "unknown variant `gaussian`");
+    assert_rejected(&good.replace("max = [0.1, 0.1, 0.024]", "max = [0.3, 0.1, 0.024]"), "outside the domain");
+}
+
+#[test]
+fn missing_scene_and_bad_log_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = powder(dir.path(), &["simulate", "nope.toml", "-o", "x.mcap"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("nope.toml"));
+    std::fs::write(dir.path().join("junk.mcap"), b"not an mcap file at all").unwrap();
+    let o = powder(dir.path(), &["inspect", "junk.mcap"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert_eq!(stderr(&o).trim_end().lines().count(), 1);
+}
+
+/// Same scene, same adapter, same binary: the same bytes (SOURCE_DATE_EPOCH set).
+#[test]
+fn two_gpu_runs_give_identical_logs() {
+    let scene = repo().join("examples/hydrostatic.toml");
+    let scene = scene.to_str().unwrap();
+    let mut bytes = Vec::new();
+    for _ in 0..2 {
+        let dir = tempfile::tempdir().unwrap();
+        let o = powder(dir.path(), &["simulate", scene, "-o", "run.mcap", "--until", "0.004", "--frame-every", "0.002", "--quiet"]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        bytes.push(std::fs::read(dir.path().join("run.mcap")).unwrap());
+    }
+    assert!(bytes[0].len() > 1000);
+    assert!(bytes[0] == bytes[1], "two runs differ ({} vs {} bytes)", bytes[0].len(), bytes[1].len());
+}
+
+/// A run that trips the guard stops with exit 1 and a message naming step, particle and
+/// limit; the log is finished, readable, and holds no NaN.
+#[test]
+fn divergence_stops_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = scene_text("dam_break.toml", &[("artificial_viscosity = 0.02", "artificial_viscosity = 0.02\nmax_speed = 0.2")]);
+    std::fs::write(dir.path().join("fast.toml"), text).unwrap();
+    let o = powder(dir.path(), &["simulate", "fast.toml", "-o", "fast.mcap", "--particles", "1500", "--quiet"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("diverged at step") && err.contains("particle") && err.contains("max_speed"), "{err}");
+    let log = LogReader::open(&dir.path().join("fast.mcap")).unwrap();
+    assert!(log.has_summary(), "the log was finished");
+    let outcome = log.metadata("powder.outcome").unwrap();
+    assert_eq!(outcome["status"], "diverged");
+    let diags = log.diagnostics().unwrap();
+    assert!(!diags.is_empty());
+    for d in &diags {
+        let v = serde_json::to_value(d).unwrap();
+        for (k, x) in v.as_object().unwrap() {
+            assert!(x.as_f64().is_some_and(f64::is_finite), "{k} not finite at t={}", d.t);
+        }
+        assert!(d.max_speed <= 0.2 + 1e-6, "a sample past the limit was written");
+    }
+    for f in log.frames().unwrap() {
+        assert!(f.position.iter().flatten().all(|c| c.is_finite()));
+    }
+}
+
+#[test]
+fn inspect_json_reports_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = repo().join("examples/hydrostatic.toml");
+    let o = powder(dir.path(), &["simulate", scene.to_str().unwrap(), "-o", "h.mcap", "--until", "0.002", "--backend", "cpu", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = powder(dir.path(), &["inspect", "h.mcap", "--json", "--csv", "h.csv"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("inspect --json prints JSON");
+    let text = v.to_string();
+    assert!(text.contains("\"cpu\"") && text.contains("hydrostatic.toml"), "{text}");
+    let csv = std::fs::read_to_string(dir.path().join("h.csv")).unwrap();
+    assert!(csv.lines().next().unwrap().starts_with("step,t,dt,total_mass"));
+    assert!(csv.lines().count() >= 2);
+}

@@ -1,0 +1,64 @@
+//! The GPU shaders (f32) against the CPU reference (f64) on a small dam break: the same
+//! discretisation must give the same state after tens of steps, up to f32 rounding.
+mod common;
+
+use common::*;
+use powder::scene::resolve::Overrides;
+
+#[test]
+fn gpu_matches_cpu_reference() {
+    // a/12 spacing, slab 6 layers thick: 1728 fluid particles.
+    let text = scene_text(
+        "dam_break.toml",
+        &[
+            ("spacing = 0.0028575", "spacing = 0.0047625"),
+            ("max = [0.28575, 0.142875, 0.02]", "max = [0.28575, 0.142875, 0.028575]"),
+            ("max = [0.05715, 0.1143, 0.02]", "max = [0.05715, 0.1143, 0.028575]"),
+        ],
+    );
+    let res = resolve(&text, &Overrides::default());
+    let mut gpu = backend(Which::Gpu, &res);
+    let mut cpu = backend(Which::Cpu, &res);
+    let p = &res.params;
+    let scale_p = p.rho0 * 9.81 * 0.1143;
+
+    let mut worst = (0.0f64, 0.0f64, 0.0f64);
+    for batch in 0..4 {
+        // 15 steps per batch, 60 in all: the column is accelerating, forces are largest.
+        let a = gpu.advance(1.0, 15).unwrap();
+        let b = cpu.advance(1.0, 15).unwrap();
+        assert_eq!((a.steps, b.steps), (15, 15));
+        assert!(a.failure.is_none() && b.failure.is_none());
+        // dt is computed in f32 on the GPU: same to f32 rounding.
+        assert!((a.last_dt - b.last_dt).abs() / b.last_dt < 1e-5, "dt {} vs {}", a.last_dt, b.last_dt);
+        let fg = gpu.frame(0.0, 0).unwrap();
+        let fc = cpu.frame(0.0, 0).unwrap();
+        let vmax = fc.velocity.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).fold(0.0f32, f32::max) as f64;
+        let (mut dx, mut dv, mut dp) = (0.0f64, 0.0f64, 0.0f64);
+        for i in 0..fg.id.len() {
+            for k in 0..3 {
+                dx = dx.max((fg.position[i][k] - fc.position[i][k]).abs() as f64);
+                dv = dv.max((fg.velocity[i][k] - fc.velocity[i][k]).abs() as f64);
+            }
+            dp = dp.max((fg.pressure[i] - fc.pressure[i]).abs() as f64);
+        }
+        let rel = (dx / p.dx, dv / vmax, dp / scale_p);
+        eprintln!("after {} steps: |dx|/dx {:.2e}, |dv|/vmax {:.2e}, |dp|/(rho g H) {:.2e}", 15 * (batch + 1), rel.0, rel.1, rel.2);
+        worst = (worst.0.max(rel.0), worst.1.max(rel.1), worst.2.max(rel.2));
+    }
+    // Tolerances: f32 carries ~7 digits. Positions are stored to ~1e-8 m (1e-5 dx
+    // here) and the Tait law amplifies a density rounding of 1e-7 by gamma B / (rho g H) ~ 2e2,
+    // so pressure agrees to ~1e-4 of rho g H; velocities inherit that through the force.
+    // The bounds sit a decade above those estimates and far below any real discrepancy
+    // (a wrong term or missing neighbour shows up at 1e-2 or more).
+    assert!(worst.0 < 1e-4, "positions differ by {:.2e} dx", worst.0);
+    assert!(worst.1 < 1e-3, "velocities differ by {:.2e} of the top speed", worst.1);
+    assert!(worst.2 < 2e-3, "pressures differ by {:.2e} of rho g H", worst.2);
+
+    // Reductions agree too.
+    let rg = gpu.reduce().unwrap();
+    let rc = cpu.reduce().unwrap();
+    assert!((rg.mass - rc.mass).abs() / rc.mass < 1e-6);
+    assert!((rg.kinetic - rc.kinetic).abs() / rc.kinetic < 1e-3, "kinetic {} vs {}", rg.kinetic, rc.kinetic);
+    assert!((rg.front_max - rc.front_max).abs() < 1e-4 * p.dx);
+}

@@ -1,0 +1,71 @@
+//! Hydrostatic tank on the GPU path (lavapipe in CI): after the start-up sound waves decay,
+//! the pressure must follow p = rho0 g (H - y), and mass must be exact.
+mod common;
+
+use common::*;
+use powder::scene::resolve::Overrides;
+
+#[test]
+fn pressure_profile_is_hydrostatic() {
+    let text = scene_text("hydrostatic.toml", &[]);
+    let res = resolve(&text, &Overrides::default());
+    let dir = tempfile::tempdir().unwrap();
+    let log = run_to_log(Which::Gpu, &res, &text, dir.path(), "hydrostatic");
+    let frames = log.frames().unwrap();
+    let p = &res.params;
+    let g = -p.gravity[1];
+    // Fluid height: the lattice fills [0, H) with H a whole number of layers.
+    let height = res.fluid_pos.iter().map(|x| x[1]).fold(0.0, f64::max) + 0.5 * p.dx;
+    let scale = p.rho0 * g * height;
+
+    // Average each particle's pressure over the frames of the last 40 % of the run, which
+    // filters the residual acoustic oscillation (period 4H/c0, a few ms here).
+    let late: Vec<_> = frames.iter().filter(|f| f.t >= 0.6 * res.end_time).collect();
+    assert!(late.len() >= 3, "need several late frames, got {}", late.len());
+    let n = res.fluid_particles;
+    let mut y_mean = vec![0.0; n];
+    let mut p_mean = vec![0.0; n];
+    for f in &late {
+        for i in 0..n {
+            y_mean[i] += f.position[i][1] as f64 / late.len() as f64;
+            p_mean[i] += f.pressure[i] as f64 / late.len() as f64;
+        }
+    }
+    // Floor pressure: particles in the lowest layer, compared with rho g (H - y) at their
+    // height. 3 %: the bound; WCSPH with c0 = 10 v_max compresses ~0.5 %.
+    let bottom: Vec<usize> = (0..n).filter(|&i| y_mean[i] < p.dx).collect();
+    assert!(!bottom.is_empty());
+    let floor_err = bottom
+        .iter()
+        .map(|&i| (p_mean[i] - p.rho0 * g * (height - y_mean[i])) / scale)
+        .sum::<f64>()
+        / bottom.len() as f64;
+    eprintln!("floor pressure error {:.3} % of rho g H", floor_err * 100.0);
+    assert!(floor_err.abs() < 0.03, "floor pressure off by {:.2} % of rho g H", floor_err * 100.0);
+
+    // Linear profile: layer means (one lattice layer each) against rho g (H - y), below the
+    // surface layers where the clamped summation density is deficient by construction.
+    let layers = (height / p.dx).round() as usize;
+    let mut worst: f64 = 0.0;
+    for l in 0..layers.saturating_sub(3) {
+        let members: Vec<usize> = (0..n).filter(|&i| ((y_mean[i] / p.dx).floor() as usize) == l).collect();
+        if members.is_empty() {
+            continue;
+        }
+        let y = members.iter().map(|&i| y_mean[i]).sum::<f64>() / members.len() as f64;
+        let pl = members.iter().map(|&i| p_mean[i]).sum::<f64>() / members.len() as f64;
+        let err = (pl - p.rho0 * g * (height - y)) / scale;
+        worst = worst.max(err.abs());
+    }
+    eprintln!("worst layer deviation {:.3} % of rho g H", worst * 100.0);
+    assert!(worst < 0.03, "pressure profile deviates by {:.2} % of rho g H", worst * 100.0);
+
+    // Mass: every particle keeps its mass, so the total is exact to the f32 sum's rounding.
+    let diags = log.diagnostics().unwrap();
+    let m0 = diags[0].total_mass;
+    let expect = p.mass * n as f64;
+    for d in &diags {
+        assert!(((d.total_mass - m0) / m0).abs() < 1e-6, "mass drifted at t={}", d.t);
+    }
+    assert!(((m0 - expect) / expect).abs() < 1e-5, "total mass {m0} vs {expect}");
+}
