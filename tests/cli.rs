@@ -39,10 +39,10 @@ fn malformed_scenes_are_rejected_with_one_line() {
     assert_rejected("[domain\nmin = [0,0,0]", "bad.toml:1:");
     assert_rejected(&good.replace("[material]", "[material]\ncolour = \"blue\""), "unknown field `colour`");
     assert_rejected(&good.replace("density = 1000.0", "density = -1000.0"), "material.density = -1000");
-    assert_rejected(&good.replace("spacing = 0.004", "particles = 0"), "resolution.particles = 0");
+    assert_rejected(&good.replace("spacing = 0.005", "particles = 0"), "resolution.particles = 0");
     assert_rejected(&good.replace("cfl = 0.25", "cfl = 7.0"), "numerics.cfl = 7");
     assert_rejected(&good.replace("kernel = \"wendland-c2\"", "kernel = \"gaussian\""), "unknown variant `gaussian`");
-    assert_rejected(&good.replace("max = [0.1, 0.1, 0.024]", "max = [0.3, 0.1, 0.024]"), "outside the domain");
+    assert_rejected(&good.replace("max = [0.1, 0.1, 0.03]", "max = [0.3, 0.1, 0.03]"), "outside the domain");
 }
 
 #[test]
@@ -80,7 +80,7 @@ fn divergence_stops_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     let text = scene_text("dam_break.toml", &[("artificial_viscosity = 0.02", "artificial_viscosity = 0.02\nmax_speed = 0.2")]);
     std::fs::write(dir.path().join("fast.toml"), text).unwrap();
-    let o = powder(dir.path(), &["simulate", "fast.toml", "-o", "fast.mcap", "--particles", "1500", "--quiet"]);
+    let o = powder(dir.path(), &["simulate", "fast.toml", "-o", "fast.mcap", "--particles", "3000", "--quiet"]);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("diverged at step") && err.contains("particle") && err.contains("max_speed"), "{err}");

@@ -34,8 +34,8 @@ fn interp(samples: &[(f64, f64)], t: f64) -> f64 {
 fn front_follows_martin_moyce() {
     // Test resolution a/16 (the bundled example runs at a/20).
     let text = scene_text("dam_break.toml", &[("spacing = 0.0028575", "spacing = 0.00357188")]);
-    let a = 0.05715;
-    let g = 9.81;
+    let a: f64 = 0.05715;
+    let g: f64 = 9.81;
     let t_scale = (2.0 * g / a).sqrt();
     let res = resolve(&text, &Overrides { until: Some(3.05 / t_scale), ..Default::default() });
     let dir = tempfile::tempdir().unwrap();

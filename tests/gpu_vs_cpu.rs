@@ -46,14 +46,16 @@ fn gpu_matches_cpu_reference() {
         eprintln!("after {} steps: |dx|/dx {:.2e}, |dv|/vmax {:.2e}, |dp|/(rho g H) {:.2e}", 15 * (batch + 1), rel.0, rel.1, rel.2);
         worst = (worst.0.max(rel.0), worst.1.max(rel.1), worst.2.max(rel.2));
     }
-    // Tolerances: f32 carries ~7 digits. Positions are stored to ~1e-8 m (1e-5 dx
-    // here) and the Tait law amplifies a density rounding of 1e-7 by gamma B / (rho g H) ~ 2e2,
-    // so pressure agrees to ~1e-4 of rho g H; velocities inherit that through the force.
-    // The bounds sit a decade above those estimates and far below any real discrepancy
-    // (a wrong term or missing neighbour shows up at 1e-2 or more).
+    // Tolerances. f32 carries ~7 digits: positions agree to ~1e-8 m (1e-5 dx here). A
+    // 100-term f32 density sum is rounded by ~1e-6 relative, and the Tait law amplifies that
+    // by gamma B / (rho g H) = rho0 c0^2 / (rho g H) ~ 200, so pressures agree to ~2e-4 of
+    // rho g H at first and drift apart slowly as the trajectories separate (measured on
+    // lavapipe: 3e-4 after 15 steps, 1.3e-3 after 60); velocities inherit that through the
+    // pressure force. The bounds sit a few times above those and far below what a wrong
+    // term or a missed neighbour gives (1e-2 and more).
     assert!(worst.0 < 1e-4, "positions differ by {:.2e} dx", worst.0);
-    assert!(worst.1 < 1e-3, "velocities differ by {:.2e} of the top speed", worst.1);
-    assert!(worst.2 < 2e-3, "pressures differ by {:.2e} of rho g H", worst.2);
+    assert!(worst.1 < 5e-3, "velocities differ by {:.2e} of the top speed", worst.1);
+    assert!(worst.2 < 5e-3, "pressures differ by {:.2e} of rho g H", worst.2);
 
     // Reductions agree too.
     let rg = gpu.reduce().unwrap();

@@ -211,6 +211,34 @@ fn identical_runs_give_identical_bytes() {
     let (a, b) = (std::fs::read(a).unwrap(), std::fs::read(b).unwrap());
     assert_eq!(a.len(), b.len());
     assert!(a == b, "two identical runs wrote different bytes");
+    validate_whole_file(&a);
+}
+
+/// Reads every record with mcap's own linear reader, checking the chunk, data-section and
+/// summary-section CRCs (the writer rewrites the summary's record order and its CRC).
+fn validate_whole_file(bytes: &[u8]) {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_validate_chunk_crcs(true)
+            .with_validate_data_section_crc(true)
+            .with_validate_summary_section_crc(true)
+            .with_check_finishes_after_end_magic(true),
+    );
+    let mut rest = bytes;
+    let mut records = 0;
+    while let Some(event) = reader.next_event() {
+        match event.expect("mcap reader rejected the file") {
+            LinearReadEvent::ReadRequest(n) => {
+                let k = n.min(rest.len());
+                reader.insert(k).copy_from_slice(&rest[..k]);
+                reader.notify_read(k);
+                rest = &rest[k..];
+            }
+            LinearReadEvent::Record { .. } => records += 1,
+        }
+    }
+    assert!(records > 10);
 }
 
 #[test]
@@ -662,4 +690,48 @@ fn every_cut_of_a_small_log_opens_cleanly() {
             Err(e) => assert!(cut < 8 && matches!(e, Error::Input(_)), "cut {cut}: {e}"),
         }
     }
+}
+
+/// `mem::forget` skips every destructor: no summary, and whatever sat in the `BufWriter`
+/// is lost, which is what SIGKILL leaves behind.
+#[test]
+fn forgotten_writer_is_like_a_killed_run() {
+    let dir = tmp();
+    let path = dir.path().join("killed.mcap");
+    let mut w = LogWriter::create(
+        &path,
+        &run_metadata(8),
+        "test.toml",
+        SCENE_TOML.as_bytes(),
+        RESOLVED,
+    )
+    .unwrap();
+    w.write_boundary(&frame(4, 0, 0.0)).unwrap();
+    let mut diags = vec![];
+    for step in 0..=30u64 {
+        let t = step as f64 * 1e-3;
+        diags.push(diag(step, t));
+        w.write_diagnostics(diags.last().unwrap()).unwrap();
+        if step % 10 == 0 {
+            w.write_frame(&frame(8, step, t)).unwrap();
+        }
+    }
+    // Five more samples after the last frame stay in the open chunk and are lost.
+    for step in 31..36u64 {
+        w.write_diagnostics(&diag(step, step as f64 * 1e-3))
+            .unwrap();
+    }
+    std::mem::forget(w);
+    let r = LogReader::open(&path).unwrap();
+    assert!(!r.has_summary());
+    assert_eq!(r.diagnostics().unwrap(), diags);
+    assert_eq!(r.frames().unwrap().len(), 4);
+    assert_eq!(r.boundary().unwrap().unwrap(), frame(4, 0, 0.0));
+    assert_eq!(r.metadata("powder.run").unwrap(), run_metadata(8));
+    let i = r.integrity();
+    assert_eq!(i.complete_chunks, 1 + 1 + 4 + 4); // channels, boundary, 4 frames, 4 diag runs
+    assert_eq!(i.messages, 1 + 4 + 31);
+    assert!(i.stopped.is_some());
+    let (t0, t1) = r.time_range().unwrap();
+    assert_eq!((t0, t1), (0.0, 0.03));
 }

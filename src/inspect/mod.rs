@@ -196,11 +196,23 @@ fn g(v: &Value) -> String {
                 if x == 0.0 {
                     "0".into()
                 } else {
+                    // Trailing zeros of the mantissa carry no information; drop them.
+                    let trim = |m: String| {
+                        if m.contains('.') {
+                            m.trim_end_matches('0').trim_end_matches('.').to_string()
+                        } else {
+                            m
+                        }
+                    };
                     let e = x.abs().log10().floor() as i32;
                     if !(-4..6).contains(&e) {
-                        format!("{x:.5e}")
+                        let s = format!("{x:.5e}");
+                        match s.split_once('e') {
+                            Some((m, exp)) => format!("{}e{exp}", trim(m.to_string())),
+                            None => s,
+                        }
                     } else {
-                        format!("{x:.*}", (5 - e).max(0) as usize)
+                        trim(format!("{x:.*}", (5 - e).max(0) as usize))
                     }
                 }
             }
@@ -263,7 +275,9 @@ fn text(r: &Value) -> String {
                 get("final_step"),
                 get("final_time"),
                 m.get("reason")
-                    .map(|r| format!(" ({})", g(r)))
+                    .map(g)
+                    .filter(|r| !r.is_empty())
+                    .map(|r| format!(" ({r})"))
                     .unwrap_or_default()
             ));
             for (k, v) in m {
@@ -425,7 +439,10 @@ mod tests {
     fn g_formats() {
         assert_eq!(g(&json!(0.0)), "0");
         assert_eq!(g(&json!(3.14159265)), "3.14159");
-        assert_eq!(g(&json!(1.0e-7)), "1.00000e-7");
+        assert_eq!(g(&json!(1.0e-7)), "1e-7");
+        assert_eq!(g(&json!(-2.5e8)), "-2.5e8");
+        assert_eq!(g(&json!(0.04)), "0.04");
+        assert_eq!(g(&json!(120.0)), "120");
         assert_eq!(g(&json!(12)), "12");
     }
 }

@@ -69,7 +69,8 @@ pub fn time_to_ns(t: f64) -> u64 {
     }
 }
 
-/// MCAP log time (nanoseconds) to seconds.
+/// MCAP log time (nanoseconds) to seconds. Division (correctly rounded) rather than
+/// multiplication by 1e-9, so 30_000_000 ns reads back as exactly 0.03.
 pub fn ns_to_time(ns: u64) -> f64 {
-    ns as f64 * 1e-9
+    ns as f64 / 1e9
 }

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -43,7 +44,7 @@ def log_path(tmp_path_factory):
 def log(log_path):
     """Everything the tests need, read once: summary, messages by topic, metadata."""
     with open(log_path, "rb") as f:
-        reader = make_reader(f)
+        reader = make_reader(f, validate_crcs=True)
         summary = reader.get_summary()
         assert summary is not None, "log has no summary section"
         by_topic = {}
@@ -129,6 +130,12 @@ def check_frame(layout, message, expect_ids=True):
     if expect_ids:
         assert sorted(arrays["id"]) == list(range(n)), "ids are not 0..n-1"
     return head, arrays
+
+
+def test_whole_file_passes_crc_validation(log_path):
+    with open(log_path, "rb") as f:
+        records = list(StreamReader(f, validate_crcs=True).records)
+    assert type(records[-1]).__name__ == "Footer"
 
 
 def test_summary_has_the_contract_channels(log):
