@@ -161,7 +161,10 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
                 let x = [lattice(0, i), lattice(1, j), lattice(2, k)];
                 let block = scene.fluid.iter().find(|b| (0..3).all(|a| x[a] >= b.min[a] && x[a] < b.max[a]));
                 let Some(block) = block else { continue };
-                if planes.iter().any(|pl| signed(x, pl) < 0.5 * dx - 1e-9 * dx) {
+                // A lattice point stands for the cube around it: keep it when its centre is
+                // on the fluid side, so the fluid volume is right on average even where the
+                // plane cuts the lattice at an angle.
+                if planes.iter().any(|pl| signed(x, pl) < 0.0) {
                     continue;
                 }
                 fluid_pos.push(x);

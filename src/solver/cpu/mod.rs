@@ -181,6 +181,7 @@ impl Backend for CpuSolver {
     }
 
     fn frame(&mut self, t: f64, step: u64) -> Result<ParticleFrame> {
+        self.debug_state_hash(t); // TEMP-HASH
         let n = self.pos.len();
         let mut fr = ParticleFrame {
             t,
@@ -220,3 +221,39 @@ impl Backend for CpuSolver {
         })
     }
 }
+
+// TEMP-HASH-BEGIN
+impl CpuSolver {
+    fn debug_state_hash(&self, t: f64) {
+        if std::env::var_os("POWDER_CPU_HASH").is_none() {
+            return;
+        }
+        let mut h: u64 = 0xcbf29ce484222325;
+        let mut mix = |x: u64| {
+            h ^= x;
+            h = h.wrapping_mul(0x100000001b3);
+        };
+        // id order, so the hash does not depend on the internal sort order.
+        for &k in &self.order {
+            let i = k as usize;
+            for a in 0..3 {
+                mix(self.pos[i][a].to_bits());
+                mix(self.vel[i][a].to_bits());
+                mix(self.acc[i][a].to_bits());
+            }
+            mix(self.sigma[i].to_bits());
+            mix(self.rho[i].to_bits());
+            mix(self.p[i].to_bits());
+        }
+        for w in 0..self.wall_pos.len() {
+            mix(self.wall_id[w] as u64);
+            mix(self.wall_p[w].to_bits());
+            mix(self.wall_rho[w].to_bits());
+            for a in 0..3 {
+                mix(self.wall_vel[w][a].to_bits());
+            }
+        }
+        eprintln!("CPUHASH t={t} {h:016x}");
+    }
+}
+// TEMP-HASH-END
