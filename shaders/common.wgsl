@@ -27,7 +27,7 @@ struct Params {
     eos_b: f32,
     gamma: f32,
     c0: f32,
-    mu: f32,
+    mu: f32,          // rho0 nu / laplacian lattice factor
     alpha: f32,
     cfl: f32,
     max_speed: f32,

@@ -117,3 +117,30 @@ fn inspect_json_reports_the_run() {
     assert!(csv.lines().next().unwrap().starts_with("step,t,dt,total_mass"));
     assert!(csv.lines().count() >= 2);
 }
+
+/// SIGINT finishes the log properly (summary, outcome `interrupted`) and exits 130.
+#[test]
+fn sigint_finishes_the_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = repo().join("examples/dam_break.toml");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_powder"))
+        .args(["simulate", scene.to_str().unwrap(), "-o", "int.mcap", "--backend", "cpu", "--quiet"])
+        .current_dir(dir.path())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Let it write a few samples, then interrupt.
+    let log_path = dir.path().join("int.mcap");
+    let start = std::time::Instant::now();
+    while std::fs::metadata(&log_path).map(|m| m.len()).unwrap_or(0) < 200_000 && start.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    let log = LogReader::open(&log_path).unwrap();
+    assert!(log.has_summary());
+    assert_eq!(log.metadata("powder.outcome").unwrap()["status"], "interrupted");
+    assert!(log.diagnostics().unwrap().len() >= 2);
+}

@@ -91,6 +91,34 @@ impl Kernel {
     }
 }
 
+impl Kernel {
+    /// What the Morris/Brookshaw Laplacian, 2 sum_j V_j (x_ij . grad W)/(r^2 + 0.01 h^2)
+    /// (f_i - f_j), gives for a field with unit Laplacian on the rest lattice of spacing
+    /// `dx` (volume 1/lattice_sum). Below one at small h/dx (0.960 for Wendland C2 at
+    /// h/dx = 1.3): the kernel is too coarsely sampled. Dividing the operator by this factor
+    /// makes it exact for quadratic fields on the rest lattice, the global counterpart of
+    /// the per-particle correction of Fatehi & Manzari (2011).
+    pub fn laplacian_lattice_factor(&self, dx: f64) -> f64 {
+        let n = (self.support() / dx).ceil() as i64;
+        let eta2 = 0.01 * self.h * self.h;
+        let mut sum = 0.0;
+        for i in -n..=n {
+            for j in -n..=n {
+                for k in -n..=n {
+                    let r2 = dx * dx * (i * i + j * j + k * k) as f64;
+                    if r2 > 0.0 {
+                        let r = r2.sqrt();
+                        // Laplacian of f = y^2 / 2 at the origin: f_i - f_j = -y_j^2 / 2.
+                        let y2 = dx * dx * (j * j) as f64;
+                        sum -= r * self.dw_dr(r) * y2 / (r2 + eta2);
+                    }
+                }
+            }
+        }
+        sum / self.lattice_sum(dx)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -116,6 +144,17 @@ mod tests {
                 assert!((fd - k.dw_dr(r)).abs() < 1e-6 * k.norm, "{kind:?} dW/dr at r={r}");
             }
         }
+    }
+
+    /// The Laplacian factor tends to one as the kernel is sampled more finely (the 0.01 h^2
+    /// regulariser leaves ~1 % below one).
+    #[test]
+    fn laplacian_factor_converges() {
+        let dx = 0.01;
+        let k13 = Kernel::new(KernelKind::WendlandC2, 1.3 * dx).laplacian_lattice_factor(dx);
+        let k20 = Kernel::new(KernelKind::WendlandC2, 2.0 * dx).laplacian_lattice_factor(dx);
+        assert!((k13 - 0.9604).abs() < 1e-3, "{k13}");
+        assert!(k20 > k13 && (k20 - 1.0).abs() < 0.015, "{k20}");
     }
 
     /// The lattice sum approximates 1/dx^3 (the continuous integral) within a few percent.

@@ -68,6 +68,9 @@ pub struct Params {
     pub volume0: f64,
     /// Mass of every fluid particle [kg].
     pub mass: f64,
+    /// The viscous Laplacian's rest-lattice factor (see `Kernel::laplacian_lattice_factor`);
+    /// laminar viscosity is divided by it.
+    pub laplacian_factor: f64,
     /// Unit vector along which the front is measured.
     pub front_dir: [f64; 3],
     pub grid: Grid,

@@ -251,6 +251,7 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
         slip: scene.walls.slip,
         volume0,
         mass: rho0 * volume0,
+        laplacian_factor: kernel.laplacian_lattice_factor(dx),
         front_dir: normalize(scene.output.front_direction),
         grid,
         wall_layers,

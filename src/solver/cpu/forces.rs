@@ -3,14 +3,15 @@
 //! - pressure, interface-robust form (Hu & Adams 2006; Adami et al. 2012):
 //!   m_i a_i = -sum_j (V_i^2 + V_j^2) p~_ij dW/dr e_ij, p~_ij = (rho_j p_i + rho_i p_j)/(rho_i + rho_j);
 //! - laminar viscosity, Morris et al. (1997) first-derivative form:
-//!   m_i a_i = sum_j V_i V_j (mu_i + mu_j) (x_ij . grad W)/(r^2 + 0.01 h^2) v_ij;
+//!   m_i a_i = sum_j V_i V_j (mu_i + mu_j) (x_ij . grad W)/(r^2 + 0.01 h^2) v_ij / f_L,
+//!   f_L the rest-lattice factor that makes the operator exact for quadratic fields;
 //! - optional artificial viscosity (Monaghan 1992), alpha c0 h, on approaching pairs;
 //! - gravity.
 //!
 //! Walls take part with their Adami pressure; in the viscous terms with their ghost
 //! velocity (no-slip) or not at all (free-slip).
 
-use super::neighbors::{CellTable, for_each_neighbor};
+use super::neighbors::{CHUNK, NeighborLists, Search};
 use crate::model::Params;
 use crate::scene::Slip;
 use rayon::prelude::*;
@@ -22,7 +23,6 @@ pub struct FluidView<'a> {
     pub sigma: &'a [f64],
     pub rho: &'a [f64],
     pub p: &'a [f64],
-    pub cells: &'a CellTable,
 }
 
 /// Wall state the force pass reads.
@@ -31,7 +31,6 @@ pub struct WallView<'a> {
     pub vel: &'a [[f64; 3]],
     pub rho: &'a [f64],
     pub p: &'a [f64],
-    pub cells: &'a CellTable,
 }
 
 /// Contribution of one pair to m_i a_i (without gravity).
@@ -57,8 +56,9 @@ fn pair_force(
         let v = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
         let eta2 = 0.01 * params.h * params.h;
         let denom = r * r + eta2;
-        // Laminar: mu = rho0 nu on both sides (one material).
-        let mu = params.rho0 * params.nu;
+        // Laminar: mu = rho0 nu on both sides (one material), with the rest-lattice
+        // normalisation of the Laplacian.
+        let mu = params.rho0 * params.nu / params.laplacian_factor;
         let lam = vi * vj * 2.0 * mu * (r * dw) / denom;
         for a in 0..3 {
             f[a] += lam * v[a];
@@ -79,28 +79,40 @@ fn pair_force(
     f
 }
 
-pub fn forces(params: &Params, fluid: &FluidView, wall: &WallView, acc: &mut [[f64; 3]]) {
+/// `lists`: the neighbours `density` found at the same positions, visited in the same order.
+pub fn forces(params: &Params, fluid: &FluidView, wall: &WallView, lists: &NeighborLists, acc: &mut [[f64; 3]]) {
     let kernel = params.kernel();
+    let search = Search::new(params);
     let v0 = params.volume0;
     let wall_viscous = params.slip == Slip::NoSlip;
-    acc.par_iter_mut().enumerate().for_each(|(i, ai)| {
-        let me = (1.0 / fluid.sigma[i], fluid.rho[i], fluid.p[i], fluid.vel[i]);
-        let mut f = [0.0; 3];
-        for_each_neighbor(params, fluid.cells, fluid.pos, fluid.pos[i], |j, d, r| {
-            let other = (1.0 / fluid.sigma[j], fluid.rho[j], fluid.p[j], fluid.vel[j]);
-            let fij = pair_force(params, kernel.dw_dr(r), d, r, me, other, true);
-            for a in 0..3 {
-                f[a] += fij[a];
+    acc.par_chunks_mut(CHUNK).zip(&lists.chunks).enumerate().for_each(|(c, (acc, list))| {
+        for (k, ai) in acc.iter_mut().enumerate() {
+            let i = c * CHUNK + k;
+            let xi = fluid.pos[i];
+            let me = (1.0 / fluid.sigma[i], fluid.rho[i], fluid.p[i], fluid.vel[i]);
+            let mut f = [0.0; 3];
+            for &j in list.fluid(k) {
+                let j = j as usize;
+                let d = search.separation(xi, fluid.pos[j]);
+                let r = Search::norm(d);
+                let other = (1.0 / fluid.sigma[j], fluid.rho[j], fluid.p[j], fluid.vel[j]);
+                let fij = pair_force(params, kernel.dw_dr(r), d, r, me, other, true);
+                for a in 0..3 {
+                    f[a] += fij[a];
+                }
             }
-        });
-        for_each_neighbor(params, wall.cells, wall.pos, fluid.pos[i], |w, d, r| {
-            let other = (v0, wall.rho[w], wall.p[w], wall.vel[w]);
-            let fiw = pair_force(params, kernel.dw_dr(r), d, r, me, other, wall_viscous);
-            for a in 0..3 {
-                f[a] += fiw[a];
+            for &w in list.wall(k) {
+                let w = w as usize;
+                let d = search.separation(xi, wall.pos[w]);
+                let r = Search::norm(d);
+                let other = (v0, wall.rho[w], wall.p[w], wall.vel[w]);
+                let fiw = pair_force(params, kernel.dw_dr(r), d, r, me, other, wall_viscous);
+                for a in 0..3 {
+                    f[a] += fiw[a];
+                }
             }
-        });
-        let m = params.mass;
-        *ai = [0, 1, 2].map(|a| f[a] / m + params.gravity[a]);
+            let m = params.mass;
+            *ai = [0, 1, 2].map(|a| f[a] / m + params.gravity[a]);
+        }
     });
 }

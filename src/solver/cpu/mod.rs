@@ -10,12 +10,13 @@ pub mod reduce;
 pub mod wall_pressure;
 
 use self::forces::{FluidView, WallView};
-use self::neighbors::{CellTable, cell_ranges, sort_permutation};
+use self::neighbors::{CellIndex, NeighborLists, sort_by_cell};
 use super::{Advance, Backend, BackendInfo, Failure, Reduction};
 use crate::Result;
 use crate::model::Params;
 use crate::record::ParticleFrame;
 use crate::scene::Resolved;
+use rayon::prelude::*;
 
 /// Fluid and wall state in f64. Fluid arrays are kept sorted by cell key.
 pub struct CpuSolver {
@@ -27,12 +28,20 @@ pub struct CpuSolver {
     sigma: Vec<f64>,
     rho: Vec<f64>,
     p: Vec<f64>,
-    cells: CellTable,
+    cells: CellIndex,
     /// Sorted index of each particle id (for reductions and frames in id order).
     order: Vec<u32>,
+    /// Neighbours of each fluid particle, from `density` for `forces`.
+    lists: NeighborLists,
+    /// Buffers of the sort, kept from step to step: cell keys, the permutation, and the
+    /// targets of the gather.
+    keys: Vec<u32>,
+    perm: Vec<u32>,
+    gathered: Vec<[f64; 3]>,
+    gathered_id: Vec<u32>,
     wall_pos: Vec<[f64; 3]>,
     wall_id: Vec<u32>,
-    wall_cells: CellTable,
+    wall_cells: CellIndex,
     wall_p: Vec<f64>,
     wall_rho: Vec<f64>,
     wall_vel: Vec<[f64; 3]>,
@@ -45,11 +54,9 @@ impl CpuSolver {
         let n_cells = params.grid.cell_count() as usize;
         // Walls never move: sort them by cell once.
         let wall_keys: Vec<u32> = res.wall_pos.iter().map(|&x| params.grid.key(x)).collect();
-        let wall_perm = sort_permutation(&wall_keys);
+        let (mut wall_perm, mut wall_cells) = (Vec::new(), CellIndex::default());
+        sort_by_cell(&wall_keys, n_cells, &mut wall_perm, &mut wall_cells);
         let wall_pos: Vec<[f64; 3]> = wall_perm.iter().map(|&k| res.wall_pos[k as usize]).collect();
-        let sorted_wall_keys: Vec<u32> = wall_perm.iter().map(|&k| wall_keys[k as usize]).collect();
-        let mut wall_cells = CellTable::default();
-        cell_ranges(&sorted_wall_keys, n_cells, &mut wall_cells);
         let n = res.fluid_pos.len();
         let nw = wall_pos.len();
         let mut s = CpuSolver {
@@ -61,8 +68,13 @@ impl CpuSolver {
             sigma: vec![0.0; n],
             rho: vec![0.0; n],
             p: vec![0.0; n],
-            cells: CellTable::default(),
+            cells: CellIndex::default(),
             order: vec![0; n],
+            lists: NeighborLists::default(),
+            keys: vec![0; n],
+            perm: Vec::with_capacity(n),
+            gathered: vec![[0.0; 3]; n],
+            gathered_id: vec![0; n],
             wall_pos,
             wall_id: wall_perm,
             wall_cells,
@@ -81,20 +93,35 @@ impl CpuSolver {
     /// Neighbour search, density, wall pressure and forces at the current positions.
     fn evaluate(&mut self) {
         let prm = &self.params;
-        // cell_keys + radix sort + reorder.
-        let keys: Vec<u32> = self.pos.iter().map(|&x| prm.grid.key(x)).collect();
-        let perm = sort_permutation(&keys);
-        let gather3 = |v: &[[f64; 3]]| -> Vec<[f64; 3]> { perm.iter().map(|&k| v[k as usize]).collect() };
-        self.pos = gather3(&self.pos);
-        self.vel = gather3(&self.vel);
-        self.id = perm.iter().map(|&k| self.id[k as usize]).collect();
-        let sorted_keys: Vec<u32> = perm.iter().map(|&k| keys[k as usize]).collect();
-        cell_ranges(&sorted_keys, prm.grid.cell_count() as usize, &mut self.cells);
+        let t0 = std::time::Instant::now(); // TEMP-PROF
+        // cell_keys, radix sort + cell_ranges (a stable counting sort), reorder.
+        let grid = prm.grid;
+        self.keys.par_iter_mut().zip(&self.pos).for_each(|(k, &x)| *k = grid.key(x));
+        sort_by_cell(&self.keys, grid.cell_count() as usize, &mut self.perm, &mut self.cells);
+        let perm = &self.perm;
+        for v in [&mut self.pos, &mut self.vel] {
+            self.gathered.par_iter_mut().zip(perm).for_each(|(g, &k)| *g = v[k as usize]);
+            std::mem::swap(v, &mut self.gathered);
+        }
+        self.gathered_id.par_iter_mut().zip(perm).for_each(|(g, &k)| *g = self.id[k as usize]);
+        std::mem::swap(&mut self.id, &mut self.gathered_id);
         for (i, &id) in self.id.iter().enumerate() {
             self.order[id as usize] = i as u32;
         }
 
-        density::density(prm, &self.pos, &self.cells, &self.wall_pos, &self.wall_cells, &mut self.sigma, &mut self.rho, &mut self.p);
+        let t1 = std::time::Instant::now(); // TEMP-PROF
+        density::density(
+            prm,
+            &self.pos,
+            &self.cells,
+            &self.wall_pos,
+            &self.wall_cells,
+            &mut self.sigma,
+            &mut self.rho,
+            &mut self.p,
+            &mut self.lists,
+        );
+        let t2 = std::time::Instant::now(); // TEMP-PROF
         wall_pressure::wall_pressure(
             prm,
             &self.wall_pos,
@@ -107,9 +134,12 @@ impl CpuSolver {
             &mut self.wall_rho,
             &mut self.wall_vel,
         );
-        let fluid = FluidView { pos: &self.pos, vel: &self.vel, sigma: &self.sigma, rho: &self.rho, p: &self.p, cells: &self.cells };
-        let wall = WallView { pos: &self.wall_pos, vel: &self.wall_vel, rho: &self.wall_rho, p: &self.wall_p, cells: &self.wall_cells };
-        forces::forces(prm, &fluid, &wall, &mut self.acc);
+        let fluid = FluidView { pos: &self.pos, vel: &self.vel, sigma: &self.sigma, rho: &self.rho, p: &self.p };
+        let wall = WallView { pos: &self.wall_pos, vel: &self.wall_vel, rho: &self.wall_rho, p: &self.wall_p };
+        let t3 = std::time::Instant::now(); // TEMP-PROF
+        forces::forces(prm, &fluid, &wall, &self.lists, &mut self.acc);
+        let t4 = std::time::Instant::now(); // TEMP-PROF
+        prof_add([t1 - t0, t2 - t1, t3 - t2, t4 - t3]); // TEMP-PROF
     }
 
     /// One kick-drift-kick step of at most `remaining` seconds. Order of passes (the GPU
@@ -257,3 +287,17 @@ impl CpuSolver {
     }
 }
 // TEMP-HASH-END
+
+// TEMP-PROF-BEGIN
+static PROF: std::sync::Mutex<[f64; 5]> = std::sync::Mutex::new([0.0; 5]);
+fn prof_add(d: [std::time::Duration; 4]) {
+    let mut p = PROF.lock().unwrap();
+    for k in 0..4 {
+        p[k] += d[k].as_secs_f64();
+    }
+    p[4] += 1.0;
+    if std::env::var_os("POWDER_CPU_PROF").is_some() && (p[4] as u64) % 20 == 0 {
+        eprintln!("PROF n={} sort={:.4} density={:.4} wall={:.4} forces={:.4} (s/eval)", p[4], p[0] / p[4], p[1] / p[4], p[2] / p[4], p[3] / p[4]);
+    }
+}
+// TEMP-PROF-END

@@ -2,10 +2,15 @@
 //! `shaders/cell_ranges.wgsl` and the GPU radix sort: particles are stably sorted by cell
 //! key, each cell's particles are a contiguous range, and a particle's neighbours are
 //! found in the 27 surrounding cells (fewer on a periodic axis with under three cells).
+//!
+//! The fluid's neighbours are searched once per step, in `density`, and kept in
+//! [`NeighborLists`] for `forces`; every pass visits a particle's neighbours in the same
+//! fixed order (cells z-major, then sorted index), so the sums do not depend on threads.
 
 use crate::model::{Grid, Params};
 
-/// Cell tables for one particle set, sorted by cell key.
+/// Cell tables for one particle set, sorted by cell key (the GPU's layout, built for it
+/// here for the walls).
 #[derive(Clone, Debug, Default)]
 pub struct CellTable {
     /// First sorted index of each cell.
@@ -37,6 +42,38 @@ pub fn cell_ranges(sorted_keys: &[u32], n_cells: usize, table: &mut CellTable) {
     }
 }
 
+/// The CPU's cell table: cell c holds the sorted indices `first[c]..first[c + 1]`, so a run
+/// of cells with consecutive keys is one range `first[a]..first[b + 1]`.
+#[derive(Clone, Debug, Default)]
+pub struct CellIndex {
+    /// Number of particles in cells with a smaller key; `n_cells + 1` entries.
+    pub first: Vec<u32>,
+}
+
+/// Counting sort by cell key (the CPU's radix sort + `cell_ranges`): fills `perm` with the
+/// same stable permutation as [`sort_permutation`] (`perm[i]` = original index placed at
+/// i) and `cells` with the cell table of the sorted order. Reuses both buffers.
+pub fn sort_by_cell(keys: &[u32], n_cells: usize, perm: &mut Vec<u32>, cells: &mut CellIndex) {
+    let first = &mut cells.first;
+    first.clear();
+    first.resize(n_cells + 1, 0);
+    for &k in keys {
+        first[k as usize + 1] += 1;
+    }
+    for c in 0..n_cells {
+        first[c + 1] += first[c];
+    }
+    // Scatter in original order: stable. `next[c]` is the next free slot of cell c.
+    perm.clear();
+    perm.resize(keys.len(), 0);
+    let mut next: Vec<u32> = first[..n_cells].to_vec();
+    for (i, &k) in keys.iter().enumerate() {
+        let slot = &mut next[k as usize];
+        perm[*slot as usize] = i as u32;
+        *slot += 1;
+    }
+}
+
 /// Offsets to visit along one axis: all three, unless a periodic axis has fewer than
 /// three cells (then each cell once).
 fn axis_offsets(grid: &Grid, periodic: bool, axis: usize) -> &'static [i32] {
@@ -59,37 +96,136 @@ pub fn separation(params: &Params, len: &[f64; 3], xi: [f64; 3], xj: [f64; 3]) -
     d
 }
 
-/// Calls `f(j, x_ij, r)` for every particle j of `pos` (sorted, with `table`) within the
-/// kernel support of `xi`, in a fixed order: cells z-major, then sorted index.
-#[inline]
-pub fn for_each_neighbor(
-    params: &Params,
-    table: &CellTable,
-    pos: &[[f64; 3]],
-    xi: [f64; 3],
-    mut f: impl FnMut(usize, [f64; 3], f64),
-) {
-    let grid = &params.grid;
-    let len = params.domain_len();
-    let support2 = (2.0 * params.h) * (2.0 * params.h);
-    let c = [grid.coord(xi[0], 0), grid.coord(xi[1], 1), grid.coord(xi[2], 2)];
-    for &oz in axis_offsets(grid, params.periodic[2], 2) {
-        let Some(cz) = neighbor_coord(grid, params.periodic[2], 2, c[2], oz) else { continue };
-        for &oy in axis_offsets(grid, params.periodic[1], 1) {
-            let Some(cy) = neighbor_coord(grid, params.periodic[1], 1, c[1], oy) else { continue };
-            for &ox in axis_offsets(grid, params.periodic[0], 0) {
-                let Some(cx) = neighbor_coord(grid, params.periodic[0], 0, c[0], ox) else { continue };
-                let cell = ((cz * grid.dims[1] + cy) * grid.dims[0] + cx) as usize;
-                for j in table.start[cell]..table.end[cell] {
-                    let j = j as usize;
-                    let d = separation(params, &len, xi, pos[j]);
-                    let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                    if r2 < support2 {
-                        f(j, d, r2.sqrt());
+/// The constants of the neighbour search, taken from [`Params`] once per pass.
+#[derive(Clone, Copy, Debug)]
+pub struct Search {
+    grid: Grid,
+    periodic: [bool; 3],
+    /// Length of each axis (the period on periodic axes).
+    len: [f64; 3],
+    /// Kernel support squared, (2h)^2.
+    support2: f64,
+}
+
+impl Search {
+    pub fn new(params: &Params) -> Search {
+        Search {
+            grid: params.grid,
+            periodic: params.periodic,
+            len: params.domain_len(),
+            support2: (2.0 * params.h) * (2.0 * params.h),
+        }
+    }
+
+    /// [`separation`]: x_i - x_j, minimum image on periodic axes, with the same bits but
+    /// without the division and the libm `round` call where the rounding is known: for
+    /// |d| < 0.49 L, round(d/L) is a signed zero and d - L round(d/L) = d + 0 (only -0
+    /// becomes +0); for 0.51 L < |d| < 1.49 L it is +-1 and the result d - (+-L). (The margins
+    /// cover the rounding of d/L and of 0.49 L etc., a few ulps.)
+    #[inline(always)]
+    pub fn separation(&self, xi: [f64; 3], xj: [f64; 3]) -> [f64; 3] {
+        let mut d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
+        for a in 0..3 {
+            if self.periodic[a] {
+                let (l, q) = (self.len[a], d[a].abs());
+                d[a] = if q < 0.49 * l {
+                    d[a] + 0.0
+                } else if q > 0.51 * l && q < 1.49 * l {
+                    d[a] - l.copysign(d[a])
+                } else {
+                    d[a] - l * (d[a] / l).round()
+                };
+            }
+        }
+        d
+    }
+
+    /// Distance |d| of a separation, as the search computes it.
+    #[inline(always)]
+    pub fn norm(d: [f64; 3]) -> f64 {
+        (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+    }
+
+    /// Calls `f(lo, hi)` for the sorted indices of the cells around `xi`, in the fixed
+    /// order: cells z-major (offsets -1, 0, 1 on each axis), then sorted index. Cells next
+    /// to each other along x come as one range.
+    #[inline(always)]
+    fn for_each_range(&self, cells: &CellIndex, xi: [f64; 3], mut f: impl FnMut(usize, usize)) {
+        let g = &self.grid;
+        let visit = |axis: usize| -> ([u32; 3], usize) {
+            let c = g.coord(xi[axis], axis);
+            let mut out = [0; 3];
+            let mut n = 0;
+            for &o in axis_offsets(g, self.periodic[axis], axis) {
+                if let Some(v) = neighbor_coord(g, self.periodic[axis], axis, c, o) {
+                    out[n] = v;
+                    n += 1;
+                }
+            }
+            (out, n)
+        };
+        let (zs, nz) = visit(2);
+        let (ys, ny) = visit(1);
+        let (xs, nx) = visit(0);
+        let first = &cells.first;
+        for &cz in &zs[..nz] {
+            for &cy in &ys[..ny] {
+                let row = ((cz * g.dims[1] + cy) * g.dims[0]) as usize;
+                let mut k = 0;
+                while k < nx {
+                    // Merge x cells with consecutive keys (no wrap between them).
+                    let mut last = k;
+                    while last + 1 < nx && xs[last + 1] == xs[last] + 1 {
+                        last += 1;
                     }
+                    f(first[row + xs[k] as usize] as usize, first[row + xs[last] as usize + 1] as usize);
+                    k = last + 1;
                 }
             }
         }
+    }
+
+    /// Calls `f(j, x_ij, r)` for every particle j of `pos` (sorted, with `cells`) within the
+    /// kernel support of `xi`, in a fixed order: cells z-major, then sorted index.
+    #[inline(always)]
+    pub fn for_each_neighbor(&self, cells: &CellIndex, pos: &[[f64; 3]], xi: [f64; 3], mut f: impl FnMut(usize, [f64; 3], f64)) {
+        self.for_each_range(cells, xi, |lo, hi| {
+            for (j, &xj) in pos[lo..hi].iter().enumerate() {
+                let d = self.separation(xi, xj);
+                let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                if r2 < self.support2 {
+                    f(lo + j, d, r2.sqrt());
+                }
+            }
+        });
+    }
+
+    /// Appends the neighbours of `xi` among `pos` to `pairs`, in the order of
+    /// [`Search::for_each_neighbor`], as one more particle's list: index j and distance r
+    /// (dW/dr is left for the caller to fill). The test r^2 < (2h)^2 selects without a
+    /// branch, so the ~15 % hits among the candidates of the 27 cells cost no mispredictions.
+    #[inline(always)]
+    pub fn find_neighbors(&self, cells: &CellIndex, pos: &[[f64; 3]], xi: [f64; 3], pairs: &mut Pairs) {
+        let begin = pairs.j.len();
+        self.for_each_range(cells, xi, |lo, hi| {
+            let mut n = pairs.j.len();
+            pairs.j.resize(n + (hi - lo), 0);
+            pairs.r.resize(n + (hi - lo), 0.0);
+            for (j, &xj) in pos[lo..hi].iter().enumerate() {
+                let d = self.separation(xi, xj);
+                let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                pairs.j[n] = (lo + j) as u32;
+                pairs.r[n] = r2;
+                n += (r2 < self.support2) as usize;
+            }
+            pairs.j.truncate(n);
+            pairs.r.truncate(n);
+        });
+        for r in &mut pairs.r[begin..] {
+            *r = r.sqrt();
+        }
+        pairs.dw.resize(pairs.j.len(), 0.0);
+        pairs.end.push(pairs.j.len() as u32);
     }
 }
 
@@ -103,5 +239,123 @@ fn neighbor_coord(grid: &Grid, periodic: bool, axis: usize, c: u32, o: i32) -> O
         None
     } else {
         Some(v as u32)
+    }
+}
+
+/// Particles per chunk of [`NeighborLists`]: fixed, so the lists (and everything computed
+/// from them) are the same for any number of threads.
+pub const CHUNK: usize = 512;
+
+/// The fluid and wall neighbours of each fluid particle, in search order, found by
+/// `density` and read by `forces`. Stored per chunk of [`CHUNK`] particles so the chunks
+/// can be filled in parallel; the buffers are kept from step to step.
+#[derive(Clone, Debug, Default)]
+pub struct NeighborLists {
+    pub chunks: Vec<ListChunk>,
+}
+
+/// Neighbour lists of the particles `c * CHUNK ..` of chunk c.
+#[derive(Clone, Debug, Default)]
+pub struct ListChunk {
+    pub fluid: Pairs,
+    pub wall: Pairs,
+}
+
+/// Neighbour lists of consecutive particles: particle k's pairs are the entries
+/// `end[k - 1]..end[k]`.
+#[derive(Clone, Debug, Default)]
+pub struct Pairs {
+    /// Sorted index of the neighbour.
+    pub j: Vec<u32>,
+    /// Distance r_ij.
+    pub r: Vec<f64>,
+    /// Kernel derivative dW/dr at r_ij.
+    pub dw: Vec<f64>,
+    end: Vec<u32>,
+}
+
+impl NeighborLists {
+    /// Sizes the chunks for `n` particles (contents are rebuilt by `density`).
+    pub fn resize(&mut self, n: usize) {
+        self.chunks.resize_with(n.div_ceil(CHUNK), ListChunk::default);
+    }
+}
+
+impl Pairs {
+    pub fn clear(&mut self) {
+        self.j.clear();
+        self.r.clear();
+        self.dw.clear();
+        self.end.clear();
+    }
+
+    /// The entries of the k-th particle.
+    #[inline]
+    pub fn range(&self, k: usize) -> std::ops::Range<usize> {
+        let lo = if k == 0 { 0 } else { self.end[k - 1] as usize };
+        lo..self.end[k] as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The counting sort gives the stable permutation and the cell table of the sort.
+    #[test]
+    fn counting_sort_matches_stable_sort() {
+        let keys: Vec<u32> = (0..1000u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 7) % 37).collect();
+        let (mut perm, mut cells) = (Vec::new(), CellIndex::default());
+        sort_by_cell(&keys, 40, &mut perm, &mut cells);
+        assert_eq!(perm, sort_permutation(&keys));
+        let sorted: Vec<u32> = perm.iter().map(|&k| keys[k as usize]).collect();
+        let mut table = CellTable::default();
+        cell_ranges(&sorted, 40, &mut table);
+        for c in 0..40 {
+            let (lo, hi) = (cells.first[c], cells.first[c + 1]);
+            if lo < hi {
+                assert_eq!((table.start[c], table.end[c]), (lo, hi), "cell {c}");
+            } else {
+                assert_eq!(table.start[c], table.end[c], "cell {c}");
+            }
+        }
+    }
+
+    /// The shortcut minimum image gives the bits of the full formula, also next to the
+    /// margins, at +-0 and for separations of several periods.
+    #[test]
+    fn fast_separation_is_exact() {
+        let full = |d: f64, l: f64| d - l * (d / l).round();
+        for l in [0.02, 1.0, 0.285_75, 3.0e-3, 7.7, 0.1 + 0.2] {
+            let grid = Grid { origin: [0.0; 3], cell: [l; 3], dims: [1; 3] };
+            let search = Search { grid, periodic: [true, false, true], len: [l; 3], support2: 1.0 };
+            let mut ds = vec![0.0, -0.0];
+            for f in [0.25, 0.49, 0.5, 0.51, 1.0, 1.49, 1.5, 2.0, 2.5] {
+                let mut x = f * l;
+                for _ in 0..64 {
+                    ds.extend([x, -x]);
+                    x = f64::from_bits(x.to_bits() - 1);
+                }
+                let mut x = f * l;
+                for _ in 0..64 {
+                    ds.extend([x, -x]);
+                    x = f64::from_bits(x.to_bits() + 1);
+                }
+            }
+            let mut u = 0.123_456_789_f64;
+            for _ in 0..20_000 {
+                u = (u * 3.987_654_321 + 0.1).fract();
+                ds.extend([(u - 0.5) * 5.0 * l, (u - 0.5) * l]);
+            }
+            for &d in &ds {
+                for xj in [0.0, -0.0, 0.3 * l] {
+                    let xi = d + xj;
+                    let fast = search.separation([xi, xi, xi], [xj, xj, xj]);
+                    let raw = xi - xj;
+                    let want = [full(raw, l), raw, full(raw, l)];
+                    assert_eq!(fast.map(f64::to_bits), want.map(f64::to_bits), "L = {l}, x_i = {xi}, x_j = {xj}");
+                }
+            }
+        }
     }
 }

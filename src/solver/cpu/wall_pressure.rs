@@ -4,7 +4,7 @@
 //! rho_w from the inverse Tait law, and the ghost velocity v_w = -(sum_f v_f W_wf)/sum_f W_wf
 //! that makes the wall no-slip in the viscous term.
 
-use super::neighbors::{CellTable, for_each_neighbor};
+use super::neighbors::{CellIndex, Search};
 use crate::model::Params;
 use rayon::prelude::*;
 
@@ -16,7 +16,7 @@ pub fn wall_pressure(
     vel: &[[f64; 3]],
     rho: &[f64],
     p: &[f64],
-    fluid_cells: &CellTable,
+    fluid_cells: &CellIndex,
     wall_p: &mut [f64],
     wall_rho: &mut [f64],
     wall_vel: &mut [[f64; 3]],
@@ -24,9 +24,10 @@ pub fn wall_pressure(
     let kernel = params.kernel();
     let tait = params.tait();
     let g = params.gravity;
+    let search = Search::new(params);
     (wall_p, wall_rho, wall_vel).into_par_iter().enumerate().for_each(|(w, (pw, rw, vw))| {
         let (mut sw, mut spw, mut srw, mut sv) = (0.0, 0.0, [0.0; 3], [0.0; 3]);
-        for_each_neighbor(params, fluid_cells, pos, wall_pos[w], |f, d, r| {
+        search.for_each_neighbor(fluid_cells, pos, wall_pos[w], |f, d, r| {
             let wk = kernel.w(r);
             sw += wk;
             spw += p[f] * wk;

@@ -85,7 +85,7 @@ impl GpuParams {
             eos_b: tait.b as f32,
             gamma: p.gamma as f32,
             c0: p.c0 as f32,
-            mu: (p.rho0 * p.nu) as f32,
+            mu: (p.rho0 * p.nu / p.laplacian_factor) as f32,
             alpha: p.alpha as f32,
             cfl: p.cfl as f32,
             max_speed: p.max_speed as f32,

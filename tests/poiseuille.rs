@@ -1,0 +1,52 @@
+//! Plane Poiseuille flow on the GPU path: laminar viscosity (Morris form) and no-slip
+//! walls (Adami ghost velocities) against the analytic start-up solution (Morris, Fox & Zhu
+//! 1997, eq. 22). Setup in examples/poiseuille.toml.
+mod common;
+
+use common::*;
+use powder::scene::resolve::Overrides;
+use std::f64::consts::PI;
+
+fn analytic(y: f64, t: f64, g: f64, nu: f64, height: f64) -> f64 {
+    let mut u = g / (2.0 * nu) * y * (height - y);
+    for n in 0..200 {
+        let k = (2 * n + 1) as f64;
+        u -= 4.0 * g * height * height / (nu * PI.powi(3) * k.powi(3))
+            * (k * PI * y / height).sin()
+            * (-k * k * PI * PI * nu * t / (height * height)).exp();
+    }
+    u
+}
+
+#[test]
+fn velocity_profile_matches_the_series_solution() {
+    let text = scene_text("poiseuille.toml", &[]);
+    let res = resolve(&text, &Overrides { until: Some(0.6), frame_every: Some(0.15), ..Default::default() });
+    let dir = tempfile::tempdir().unwrap();
+    let log = run_to_log(Which::Gpu, &res, &text, dir.path(), "poiseuille");
+    let (g, nu, height) = (1.0e-4, 1.0e-6, 0.001);
+    let u_peak = g * height * height / (8.0 * nu);
+    let p = &res.params;
+    let layers = (height / p.dx).round() as usize;
+    for f in log.frames().unwrap().iter().filter(|f| f.t > 0.0) {
+        let mut sum = vec![0.0; layers];
+        let mut count = vec![0usize; layers];
+        for (x, v) in f.position.iter().zip(&f.velocity) {
+            let l = ((x[1] as f64 / p.dx).floor() as usize).min(layers - 1);
+            sum[l] += v[0] as f64;
+            count[l] += 1;
+        }
+        let mut worst: f64 = 0.0;
+        for l in 0..layers {
+            let y = (l as f64 + 0.5) * p.dx;
+            let u = sum[l] / count[l] as f64;
+            let ua = analytic(y, f.t, g, nu, height);
+            worst = worst.max((u - ua).abs() / u_peak);
+        }
+        eprintln!("t = {:.2} s: worst layer error {:.2} % of the steady peak", f.t, worst * 100.0);
+        // 1 % (measured 0.43 % at 20 particles across): without the rest-lattice
+        // normalisation of the Laplacian the flow runs 4 % fast at h/dx = 1.3; a free-slip
+        // wall or a missing factor 2 in the viscous term gives tens of percent.
+        assert!(worst < 0.01, "velocity profile off by {:.2} % of the peak at t = {}", worst * 100.0, f.t);
+    }
+}
