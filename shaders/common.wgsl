@@ -35,6 +35,10 @@ struct Params {
     wall_thickness: f32,
     clamp_negative: u32,
     support2: f32,
+    gravity_ramp: f32,
+    pressure_scale: f32, // 1 / gradient lattice factor
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // Wall particle state written by wall_pressure.wgsl: ghost velocity and pressure in
@@ -56,6 +60,10 @@ struct Clock {
     fail_code: u32,
     fail_id: u32,
     fail_steps: u32,
+    t0: f32,        // simulation time at the start of the batch
+    _cpad0: u32,
+    _cpad1: u32,
+    _cpad2: u32,
 }
 
 @group(0) @binding(0) var<uniform> P: Params;
@@ -65,6 +73,13 @@ const WG: u32 = 64u;
 // Linear invocation index under the 2-D dispatch convention of gpu/context.rs.
 fn linear_index(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
     return gid.x + gid.y * nwg.x * WG;
+}
+
+// Gravity at time t, switched on over P.gravity_ramp (mirrors Params::gravity_at).
+fn gravity_at(t: f32) -> vec3<f32> {
+    if (P.gravity_ramp <= 0.0 || t >= P.gravity_ramp) { return P.gravity.xyz; }
+    let s = max(t / P.gravity_ramp, 0.0);
+    return P.gravity.xyz * (0.5 * (1.0 - cos(3.14159265358979 * s)));
 }
 
 fn tait_pressure(rho: f32) -> f32 {

@@ -9,6 +9,7 @@
 @group(0) @binding(6) var<storage, read> wall: array<WallState>;
 @group(0) @binding(7) var<storage, read> wall_cells: array<u32>;
 @group(0) @binding(8) var<storage, read_write> acc: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read> clock: Clock;
 
 struct Side {
     v: f32,     // volume
@@ -22,7 +23,7 @@ fn pair_force(dw: f32, d: vec3<f32>, r: f32, a: Side, b: Side, viscous: bool) ->
     if (r <= 0.0) { return vec3<f32>(0.0); }
     let e = d / r;
     let p_ij = (b.rho * a.p + a.rho * b.p) / (a.rho + b.rho);
-    var f = -(a.v * a.v + b.v * b.v) * p_ij * dw * e;
+    var f = -(a.v * a.v + b.v * b.v) * p_ij * dw * P.pressure_scale * e;
     if (viscous) {
         let v = a.u - b.u;
         let denom = r * r + 0.01 * P.h * P.h;
@@ -74,5 +75,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             }
         }
     }
-    acc[i] = vec4<f32>(f / P.mass + P.gravity.xyz, 0.0);
+    // Forces act at the end of the step: batch start + time advanced so far.
+    acc[i] = vec4<f32>(f / P.mass + gravity_at(clock.t0 + clock.elapsed), 0.0);
 }

@@ -6,6 +6,7 @@
 @group(0) @binding(4) var<storage, read> dens: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> cells: array<u32>;
 @group(0) @binding(6) var<storage, read_write> wall: array<WallState>;
+@group(0) @binding(7) var<storage, read> clock: Clock;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -39,7 +40,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         }
     }
     if (sw > 0.0) {
-        var p = (spw + dot(P.gravity.xyz, srw)) / sw;
+        var p = (spw + dot(gravity_at(clock.t0 + clock.elapsed), srw)) / sw;
         if (P.clamp_negative != 0u) { p = max(p, 0.0); }
         wall[w].vel_p = vec4<f32>(-sv / sw, p);
         wall[w].rho = vec4<f32>(tait_density(p), 0.0, 0.0, 0.0);

@@ -25,8 +25,9 @@ fn gpu_matches_cpu_reference() {
     let mut worst = (0.0f64, 0.0f64, 0.0f64);
     for batch in 0..4 {
         // 15 steps per batch, 60 in all: the column is accelerating, forces are largest.
-        let a = gpu.advance(1.0, 15).unwrap();
-        let b = cpu.advance(1.0, 15).unwrap();
+        let t = 15.0 * batch as f64 * 1e-3; // any: the scene has no gravity ramp
+        let a = gpu.advance(t, 1.0, 15).unwrap();
+        let b = cpu.advance(t, 1.0, 15).unwrap();
         assert_eq!((a.steps, b.steps), (15, 15));
         assert!(a.failure.is_none() && b.failure.is_none());
         // dt is computed in f32 on the GPU: same to f32 rounding.

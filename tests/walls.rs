@@ -67,6 +67,6 @@ fn kernel_support_is_complete_on_the_slope() {
 
 #[test]
 fn tilted_gravity_points_down_the_tilt() {
-    let g = Gravity { vector: None, magnitude: Some(9.81), tilt_deg: Some(30.0) }.acceleration();
+    let g = Gravity { vector: None, magnitude: Some(9.81), tilt_deg: Some(30.0), ramp_time: 0.0 }.acceleration();
     assert!((g[0] - 4.905).abs() < 1e-9 && (g[1] + 9.81 * 30f64.to_radians().cos()).abs() < 1e-9 && g[2] == 0.0);
 }

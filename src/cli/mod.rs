@@ -24,6 +24,10 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Summarise a log: channels, run facts, final and extreme diagnostics, drift.
     Inspect(InspectArgs),
+    /// Compare a log's diagnostic curves with a golden file: exit 0 inside every band, 1 not.
+    Check(crate::check::CheckArgs),
+    /// Write a golden file (reference curves with tolerance bands) from a log.
+    Golden(crate::check::GoldenArgs),
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -93,6 +97,8 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate::run(&a),
         Command::Inspect(a) => crate::inspect::run(&a.log, a.json, a.csv.as_deref()),
+        Command::Check(a) => crate::check::run_check(&a),
+        Command::Golden(a) => crate::check::run_golden(&a),
     }
 }
 

@@ -92,6 +92,30 @@ impl Kernel {
 }
 
 impl Kernel {
+    /// What the SPH gradient -sum_j V_j (f_j - f_i) grad_i W_ij gives for a field with unit
+    /// gradient on the rest lattice of spacing `dx` (0.970 for Wendland C2 at h/dx = 1.3):
+    /// the lattice sum of the kernel gradient's first moment falls short of the continuum's
+    /// one. The pressure force is divided by this factor so that a linear pressure field
+    /// (hydrostatics) is balanced exactly on the rest lattice; being one constant for all
+    /// pairs, the force stays antisymmetric and momentum is conserved.
+    pub fn gradient_lattice_factor(&self, dx: f64) -> f64 {
+        let n = (self.support() / dx).ceil() as i64;
+        let mut sum = 0.0;
+        for i in -n..=n {
+            for j in -n..=n {
+                for k in -n..=n {
+                    let r = dx * ((i * i + j * j + k * k) as f64).sqrt();
+                    if r > 0.0 {
+                        // f = y at the origin: f_j - f_i = y_j, grad_i W_ij . e_y = -y_j W'(r)/r.
+                        let y = dx * j as f64;
+                        sum -= y * y * self.dw_dr(r) / r;
+                    }
+                }
+            }
+        }
+        sum / self.lattice_sum(dx)
+    }
+
     /// What the Morris/Brookshaw Laplacian, 2 sum_j V_j (x_ij . grad W)/(r^2 + 0.01 h^2)
     /// (f_i - f_j), gives for a field with unit Laplacian on the rest lattice of spacing
     /// `dx` (volume 1/lattice_sum). Below one at small h/dx (0.960 for Wendland C2 at
@@ -155,6 +179,10 @@ mod tests {
         let k20 = Kernel::new(KernelKind::WendlandC2, 2.0 * dx).laplacian_lattice_factor(dx);
         assert!((k13 - 0.9604).abs() < 1e-3, "{k13}");
         assert!(k20 > k13 && (k20 - 1.0).abs() < 0.015, "{k20}");
+        let g13 = Kernel::new(KernelKind::WendlandC2, 1.3 * dx).gradient_lattice_factor(dx);
+        let g20 = Kernel::new(KernelKind::WendlandC2, 2.0 * dx).gradient_lattice_factor(dx);
+        assert!((g13 - 0.9697).abs() < 1e-3, "{g13}");
+        assert!((g20 - 1.0).abs() < 0.003, "{g20}");
     }
 
     /// The lattice sum approximates 1/dx^3 (the continuous integral) within a few percent.

@@ -38,6 +38,15 @@ impl Grid {
     }
 }
 
+/// The smooth switch-on (1 - cos(pi s))/2, s = t/T clamped to [0, 1].
+pub fn ramp_factor(t: f64, ramp: f64) -> f64 {
+    if ramp <= 0.0 || t >= ramp {
+        return 1.0;
+    }
+    let s = (t / ramp).max(0.0);
+    0.5 * (1.0 - (std::f64::consts::PI * s).cos())
+}
+
 /// All resolved physical and numerical parameters of a run (SI units).
 #[derive(Clone, Debug, Serialize)]
 pub struct Params {
@@ -57,6 +66,8 @@ pub struct Params {
     pub gamma: f64,
     pub clamp_negative_pressure: bool,
     pub gravity: [f64; 3],
+    /// Time over which gravity is switched on [s] (0: at once).
+    pub gravity_ramp: f64,
     pub cfl: f64,
     /// Divergence limit on speed [m/s].
     pub max_speed: f64,
@@ -71,6 +82,9 @@ pub struct Params {
     /// The viscous Laplacian's rest-lattice factor (see `Kernel::laplacian_lattice_factor`);
     /// laminar viscosity is divided by it.
     pub laplacian_factor: f64,
+    /// The pressure gradient's rest-lattice factor (see `Kernel::gradient_lattice_factor`);
+    /// the pressure force is divided by it.
+    pub gradient_factor: f64,
     /// Unit vector along which the front is measured.
     pub front_dir: [f64; 3],
     pub grid: Grid,
@@ -90,6 +104,13 @@ impl Params {
     /// Length of each axis (the period on periodic axes).
     pub fn domain_len(&self) -> [f64; 3] {
         [0, 1, 2].map(|a| self.domain_max[a] - self.domain_min[a])
+    }
+
+    /// Gravity at time t: the full vector after the ramp, (1 - cos(pi t/T))/2 of it during.
+    /// Mirrors `gravity_at` in `shaders/common.wgsl`.
+    pub fn gravity_at(&self, t: f64) -> [f64; 3] {
+        let f = ramp_factor(t, self.gravity_ramp);
+        self.gravity.map(|g| g * f)
     }
 
     /// Largest stable time step for the given largest speed and acceleration: the acoustic

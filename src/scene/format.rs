@@ -51,11 +51,17 @@ pub struct Gravity {
     /// Tilt [degrees] in (-90, 90).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tilt_deg: Option<f64>,
+    /// Time [s] over which gravity is switched on smoothly, (1 - cos(pi t/T))/2. A fluid
+    /// that starts at rest with zero pressure otherwise rings with an acoustic wave as
+    /// strong as its hydrostatic pressure; ramping over a few acoustic periods 4H/c0
+    /// loads it quasi-statically. 0: gravity acts in full from t = 0 (a sudden release).
+    #[serde(default)]
+    pub ramp_time: f64,
 }
 
 impl Default for Gravity {
     fn default() -> Self {
-        Gravity { vector: Some([0.0, -9.81, 0.0]), magnitude: None, tilt_deg: None }
+        Gravity { vector: Some([0.0, -9.81, 0.0]), magnitude: None, tilt_deg: None, ramp_time: 0.0 }
     }
 }
 

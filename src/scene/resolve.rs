@@ -78,28 +78,20 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
     let d = scene.domain.clone();
     let num = &scene.numerics;
 
-    // Particle spacing, then snapped so every periodic length is a whole number of layers.
-    let mut dx = match (scene.resolution.spacing, scene.resolution.particles) {
+    // Particle spacing. Every axis is then snapped to a whole number of layers (walls and
+    // periodic seams sit on the lattice), moving `domain.max` by at most dx/2; dx itself is
+    // never changed, so fluid blocks keep the size the scene gives them.
+    let dx = match (scene.resolution.spacing, scene.resolution.particles) {
         (Some(dx), _) => dx,
         (None, Some(n)) => (fluid_volume(&scene.fluid) / n as f64).cbrt(),
         (None, None) => unreachable!("validated"),
     };
     let mut dmax = d.max;
-    let mut first_periodic = true;
-    for a in 0..3 {
-        let len = d.max[a] - d.min[a];
-        let layers = (len / dx).round().max(1.0);
-        if d.periodic[a] && first_periodic {
-            dx = len / layers;
-            first_periodic = false;
-        }
-    }
     let mut n_axis = [0u64; 3];
     for a in 0..3 {
         let len = d.max[a] - d.min[a];
         let layers = (len / dx).round().max(1.0);
         n_axis[a] = layers as u64;
-        // Walls and periodic seams sit on the lattice: the effective extent is layers * dx.
         dmax[a] = d.min[a] + layers * dx;
     }
 
@@ -155,11 +147,15 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
     let mut fluid_pos = Vec::new();
     let mut fluid_vel = Vec::new();
     let lattice = |a: usize, i: i64| d.min[a] + (i as f64 + 0.5) * dx;
+    // A block face on the domain's face follows the face when it snaps to the lattice.
+    let block_max = |b: &FluidBlock, a: usize| {
+        if (b.max[a] - d.max[a]).abs() <= 1e-9 * (d.max[a] - d.min[a]) { dmax[a] } else { b.max[a] }
+    };
     for k in 0..n_axis[2] as i64 {
         for j in 0..n_axis[1] as i64 {
             for i in 0..n_axis[0] as i64 {
                 let x = [lattice(0, i), lattice(1, j), lattice(2, k)];
-                let block = scene.fluid.iter().find(|b| (0..3).all(|a| x[a] >= b.min[a] && x[a] < b.max[a]));
+                let block = scene.fluid.iter().find(|b| (0..3).all(|a| x[a] >= b.min[a] && x[a] < block_max(b, a)));
                 let Some(block) = block else { continue };
                 // A lattice point stands for the cube around it: keep it when its centre is
                 // on the fluid side, so the fluid volume is right on average even where the
@@ -243,6 +239,7 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
         gamma: num.eos_exponent,
         clamp_negative_pressure: num.clamp_negative_pressure,
         gravity: g,
+        gravity_ramp: scene.gravity.ramp_time,
         cfl: num.cfl,
         max_speed,
         domain_min: d.min,
@@ -252,6 +249,7 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
         volume0,
         mass: rho0 * volume0,
         laplacian_factor: kernel.laplacian_lattice_factor(dx),
+        gradient_factor: kernel.gradient_lattice_factor(dx),
         front_dir: normalize(scene.output.front_direction),
         grid,
         wall_layers,

@@ -53,6 +53,7 @@ pub(super) fn validate(s: &Scene) -> Check {
     if let Some(m) = g.magnitude {
         range("gravity.magnitude", m, 0.0, 1.0e3, false, "use m/s^2 (Earth: 9.81)")?;
     }
+    range("gravity.ramp_time", g.ramp_time, 0.0, 1.0e6, false, "seconds over which gravity is switched on (0: at once)")?;
     if let Some(t) = g.tilt_deg {
         finite("gravity.tilt_deg", t)?;
         if t.abs() >= 90.0 {

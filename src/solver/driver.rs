@@ -127,7 +127,7 @@ fn run_inner(
             }
             let remaining = target - t;
             let guess = if last_dt > 0.0 { (remaining / last_dt).ceil() as u32 } else { 1 };
-            let adv = backend.advance(remaining, guess.clamp(1, MAX_BATCH))?;
+            let adv = backend.advance(t, remaining, guess.clamp(1, MAX_BATCH))?;
             step += adv.steps as u64;
             t += adv.elapsed;
             if adv.last_dt > 0.0 {

@@ -47,9 +47,9 @@ pub struct Advance {
 pub trait Backend {
     fn info(&self) -> BackendInfo;
     fn fluid_count(&self) -> usize;
-    /// Takes up to `max_steps` steps, each clipped so that no more than `remaining` seconds
-    /// pass in total; stops early at a divergence.
-    fn advance(&mut self, remaining: f64, max_steps: u32) -> Result<Advance>;
+    /// From simulation time `t`, takes up to `max_steps` steps, each clipped so that no more
+    /// than `remaining` seconds pass in total; stops early at a divergence.
+    fn advance(&mut self, t: f64, remaining: f64, max_steps: u32) -> Result<Advance>;
     /// The reduction of the current state (diagnostics and guard).
     fn reduce(&mut self) -> Result<Reduction>;
     /// The current particle state, ordered by particle id.

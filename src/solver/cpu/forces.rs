@@ -1,7 +1,8 @@
 //! Accelerations of fluid particles (`shaders/forces.wgsl`):
 //!
 //! - pressure, interface-robust form (Hu & Adams 2006; Adami et al. 2012):
-//!   m_i a_i = -sum_j (V_i^2 + V_j^2) p~_ij dW/dr e_ij, p~_ij = (rho_j p_i + rho_i p_j)/(rho_i + rho_j);
+//!   m_i a_i = -sum_j (V_i^2 + V_j^2) p~_ij dW/dr e_ij / f_G, p~_ij = (rho_j p_i + rho_i p_j)/(rho_i + rho_j),
+//!   f_G the rest-lattice factor that makes the gradient exact for linear fields;
 //! - laminar viscosity, Morris et al. (1997) first-derivative form:
 //!   m_i a_i = sum_j V_i V_j (mu_i + mu_j) (x_ij . grad W)/(r^2 + 0.01 h^2) v_ij / f_L,
 //!   f_L the rest-lattice factor that makes the operator exact for quadratic fields;
@@ -20,7 +21,8 @@ use rayon::prelude::*;
 pub struct FluidView<'a> {
     pub pos: &'a [[f64; 3]],
     pub vel: &'a [[f64; 3]],
-    pub sigma: &'a [f64],
+    /// V_i = 1/sigma_i.
+    pub volume: &'a [f64],
     pub rho: &'a [f64],
     pub p: &'a [f64],
 }
@@ -50,7 +52,7 @@ fn pair_force(
     }
     let e = d.map(|c| c / r);
     let p_ij = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
-    let fp = -(vi * vi + vj * vj) * p_ij * dw;
+    let fp = -(vi * vi + vj * vj) * p_ij * dw / params.gradient_factor;
     let mut f = e.map(|c| fp * c);
     if viscous {
         let v = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
@@ -79,9 +81,9 @@ fn pair_force(
     f
 }
 
-/// `lists`: the neighbours `density` found at the same positions, visited in the same order.
+/// `lists`: the neighbours `density` found at the same positions (with r and dW/dr), visited
+/// in the same order.
 pub fn forces(params: &Params, fluid: &FluidView, wall: &WallView, lists: &NeighborLists, acc: &mut [[f64; 3]]) {
-    let kernel = params.kernel();
     let search = Search::new(params);
     let v0 = params.volume0;
     let wall_viscous = params.slip == Slip::NoSlip;
@@ -89,24 +91,23 @@ pub fn forces(params: &Params, fluid: &FluidView, wall: &WallView, lists: &Neigh
         for (k, ai) in acc.iter_mut().enumerate() {
             let i = c * CHUNK + k;
             let xi = fluid.pos[i];
-            let me = (1.0 / fluid.sigma[i], fluid.rho[i], fluid.p[i], fluid.vel[i]);
+            let me = (fluid.volume[i], fluid.rho[i], fluid.p[i], fluid.vel[i]);
             let mut f = [0.0; 3];
-            for &j in list.fluid(k) {
-                let j = j as usize;
+            let (fl, wl) = (&list.fluid, &list.wall);
+            for n in fl.range(k) {
+                let j = fl.j[n] as usize;
                 let d = search.separation(xi, fluid.pos[j]);
-                let r = Search::norm(d);
-                let other = (1.0 / fluid.sigma[j], fluid.rho[j], fluid.p[j], fluid.vel[j]);
-                let fij = pair_force(params, kernel.dw_dr(r), d, r, me, other, true);
+                let other = (fluid.volume[j], fluid.rho[j], fluid.p[j], fluid.vel[j]);
+                let fij = pair_force(params, fl.dw[n], d, fl.r[n], me, other, true);
                 for a in 0..3 {
                     f[a] += fij[a];
                 }
             }
-            for &w in list.wall(k) {
-                let w = w as usize;
+            for n in wl.range(k) {
+                let w = wl.j[n] as usize;
                 let d = search.separation(xi, wall.pos[w]);
-                let r = Search::norm(d);
                 let other = (v0, wall.rho[w], wall.p[w], wall.vel[w]);
-                let fiw = pair_force(params, kernel.dw_dr(r), d, r, me, other, wall_viscous);
+                let fiw = pair_force(params, wl.dw[n], d, wl.r[n], me, other, wall_viscous);
                 for a in 0..3 {
                     f[a] += fiw[a];
                 }

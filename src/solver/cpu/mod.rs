@@ -10,7 +10,7 @@ pub mod reduce;
 pub mod wall_pressure;
 
 use self::forces::{FluidView, WallView};
-use self::neighbors::{CellIndex, NeighborLists, sort_by_cell};
+use self::neighbors::{CellIndex, Coords, NeighborLists, sort_by_cell};
 use super::{Advance, Backend, BackendInfo, Failure, Reduction};
 use crate::Result;
 use crate::model::Params;
@@ -21,11 +21,15 @@ use rayon::prelude::*;
 /// Fluid and wall state in f64. Fluid arrays are kept sorted by cell key.
 pub struct CpuSolver {
     params: Params,
+    /// Simulation time of the state [s] (the gravity ramp depends on it).
+    t: f64,
     pos: Vec<[f64; 3]>,
     vel: Vec<[f64; 3]>,
     acc: Vec<[f64; 3]>,
     id: Vec<u32>,
     sigma: Vec<f64>,
+    /// 1/sigma, the particle volume.
+    volume: Vec<f64>,
     rho: Vec<f64>,
     p: Vec<f64>,
     cells: CellIndex,
@@ -39,6 +43,9 @@ pub struct CpuSolver {
     perm: Vec<u32>,
     gathered: Vec<[f64; 3]>,
     gathered_id: Vec<u32>,
+    /// `pos` and `wall_pos` as x, y, z arrays.
+    coords: Coords,
+    wall_coords: Coords,
     wall_pos: Vec<[f64; 3]>,
     wall_id: Vec<u32>,
     wall_cells: CellIndex,
@@ -61,11 +68,13 @@ impl CpuSolver {
         let nw = wall_pos.len();
         let mut s = CpuSolver {
             params,
+            t: 0.0,
             pos: res.fluid_pos.clone(),
             vel: res.fluid_vel.clone(),
             acc: vec![[0.0; 3]; n],
             id: (0..n as u32).collect(),
             sigma: vec![0.0; n],
+            volume: vec![0.0; n],
             rho: vec![0.0; n],
             p: vec![0.0; n],
             cells: CellIndex::default(),
@@ -75,6 +84,8 @@ impl CpuSolver {
             perm: Vec::with_capacity(n),
             gathered: vec![[0.0; 3]; n],
             gathered_id: vec![0; n],
+            coords: Coords::default(),
+            wall_coords: Coords::new(&wall_pos),
             wall_pos,
             wall_id: wall_perm,
             wall_cells,
@@ -90,9 +101,36 @@ impl CpuSolver {
         &self.params
     }
 
+    /// A 64-bit digest (FNV-1a) of every bit of the state, in particle-id order: fluid
+    /// position, velocity, acceleration, sigma, density, pressure; wall pressure, density
+    /// and ghost velocity. Equal digests mean equal states, whatever the sort order; tests
+    /// use it to check that results do not depend on the number of threads.
+    pub fn state_digest(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut mix = |x: f64| {
+            for b in x.to_bits().to_le_bytes() {
+                h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        for &k in &self.order {
+            let i = k as usize;
+            self.pos[i].into_iter().chain(self.vel[i]).chain(self.acc[i]).for_each(&mut mix);
+            [self.sigma[i], self.rho[i], self.p[i]].into_iter().for_each(&mut mix);
+        }
+        let mut by_id = vec![0; self.wall_id.len()];
+        for (w, &id) in self.wall_id.iter().enumerate() {
+            by_id[id as usize] = w;
+        }
+        for w in by_id {
+            [self.wall_p[w], self.wall_rho[w]].into_iter().chain(self.wall_vel[w]).for_each(&mut mix);
+        }
+        h
+    }
+
     /// Neighbour search, density, wall pressure and forces at the current positions.
     fn evaluate(&mut self) {
-        let prm = &self.params;
+        // Forces act with gravity as it is at the state's time (the ramp, if any).
+        let prm = &Params { gravity: self.params.gravity_at(self.t), ..self.params.clone() };
         let t0 = std::time::Instant::now(); // TEMP-PROF
         // cell_keys, radix sort + cell_ranges (a stable counting sort), reorder.
         let grid = prm.grid;
@@ -105,6 +143,7 @@ impl CpuSolver {
         }
         self.gathered_id.par_iter_mut().zip(perm).for_each(|(g, &k)| *g = self.id[k as usize]);
         std::mem::swap(&mut self.id, &mut self.gathered_id);
+        self.coords.fill(&self.pos);
         for (i, &id) in self.id.iter().enumerate() {
             self.order[id as usize] = i as u32;
         }
@@ -113,10 +152,13 @@ impl CpuSolver {
         density::density(
             prm,
             &self.pos,
+            &self.coords,
             &self.cells,
             &self.wall_pos,
+            &self.wall_coords,
             &self.wall_cells,
             &mut self.sigma,
+            &mut self.volume,
             &mut self.rho,
             &mut self.p,
             &mut self.lists,
@@ -134,7 +176,7 @@ impl CpuSolver {
             &mut self.wall_rho,
             &mut self.wall_vel,
         );
-        let fluid = FluidView { pos: &self.pos, vel: &self.vel, sigma: &self.sigma, rho: &self.rho, p: &self.p };
+        let fluid = FluidView { pos: &self.pos, vel: &self.vel, volume: &self.volume, rho: &self.rho, p: &self.p };
         let wall = WallView { pos: &self.wall_pos, vel: &self.wall_vel, rho: &self.wall_rho, p: &self.wall_p };
         let t3 = std::time::Instant::now(); // TEMP-PROF
         forces::forces(prm, &fluid, &wall, &self.lists, &mut self.acc);
@@ -155,6 +197,7 @@ impl CpuSolver {
             return Ok(0.0);
         }
         integrate::kick_drift(&self.params, dt, &mut self.pos, &mut self.vel, &self.acc);
+        self.t += dt;
         self.evaluate();
         integrate::kick(dt, &mut self.vel, &self.acc);
         Ok(dt)
@@ -179,7 +222,8 @@ impl Backend for CpuSolver {
         self.pos.len()
     }
 
-    fn advance(&mut self, remaining: f64, max_steps: u32) -> Result<Advance> {
+    fn advance(&mut self, t: f64, remaining: f64, max_steps: u32) -> Result<Advance> {
+        self.t = t;
         let mut adv = Advance { elapsed: 0.0, steps: 0, last_dt: 0.0, reached: false, failure: None };
         for _ in 0..max_steps {
             let left = remaining - adv.elapsed;
@@ -211,7 +255,9 @@ impl Backend for CpuSolver {
     }
 
     fn frame(&mut self, t: f64, step: u64) -> Result<ParticleFrame> {
-        self.debug_state_hash(t); // TEMP-HASH
+        if std::env::var_os("POWDER_CPU_HASH").is_some() {
+            eprintln!("CPUHASH t={t} {:016x}", self.state_digest()); // TEMP-HASH
+        }
         let n = self.pos.len();
         let mut fr = ParticleFrame {
             t,
@@ -251,42 +297,6 @@ impl Backend for CpuSolver {
         })
     }
 }
-
-// TEMP-HASH-BEGIN
-impl CpuSolver {
-    fn debug_state_hash(&self, t: f64) {
-        if std::env::var_os("POWDER_CPU_HASH").is_none() {
-            return;
-        }
-        let mut h: u64 = 0xcbf29ce484222325;
-        let mut mix = |x: u64| {
-            h ^= x;
-            h = h.wrapping_mul(0x100000001b3);
-        };
-        // id order, so the hash does not depend on the internal sort order.
-        for &k in &self.order {
-            let i = k as usize;
-            for a in 0..3 {
-                mix(self.pos[i][a].to_bits());
-                mix(self.vel[i][a].to_bits());
-                mix(self.acc[i][a].to_bits());
-            }
-            mix(self.sigma[i].to_bits());
-            mix(self.rho[i].to_bits());
-            mix(self.p[i].to_bits());
-        }
-        for w in 0..self.wall_pos.len() {
-            mix(self.wall_id[w] as u64);
-            mix(self.wall_p[w].to_bits());
-            mix(self.wall_rho[w].to_bits());
-            for a in 0..3 {
-                mix(self.wall_vel[w][a].to_bits());
-            }
-        }
-        eprintln!("CPUHASH t={t} {h:016x}");
-    }
-}
-// TEMP-HASH-END
 
 // TEMP-PROF-BEGIN
 static PROF: std::sync::Mutex<[f64; 5]> = std::sync::Mutex::new([0.0; 5]);

@@ -105,6 +105,8 @@ pub struct Search {
     len: [f64; 3],
     /// Kernel support squared, (2h)^2.
     support2: f64,
+    /// The period on periodic axes, infinity on the others (for [`Search::scan_r2`]).
+    period: [f64; 3],
 }
 
 impl Search {
@@ -114,6 +116,7 @@ impl Search {
             periodic: params.periodic,
             len: params.domain_len(),
             support2: (2.0 * params.h) * (2.0 * params.h),
+            period: [0, 1, 2].map(|a| if params.periodic[a] { params.domain_len()[a] } else { f64::INFINITY }),
         }
     }
 
@@ -200,32 +203,97 @@ impl Search {
         });
     }
 
-    /// Appends the neighbours of `xi` among `pos` to `pairs`, in the order of
-    /// [`Search::for_each_neighbor`], as one more particle's list: index j and distance r
-    /// (dW/dr is left for the caller to fill). The test r^2 < (2h)^2 selects without a
-    /// branch, so the ~15 % hits among the candidates of the 27 cells cost no mispredictions.
+    /// Appends the neighbours of `xi` among `pos` (also given as `coords`) to `pairs`, in
+    /// the order of [`Search::for_each_neighbor`], as one more particle's list: index j and
+    /// distance r (dW/dr is left for the caller to fill). Each run of candidates is done in
+    /// two loops: r^2 of all of them ([`Search::scan_r2`], which the compiler vectorises),
+    /// then the selection r^2 < (2h)^2 without a branch, so the ~15 % hits among the
+    /// candidates of the 27 cells cost no mispredictions.
     #[inline(always)]
-    pub fn find_neighbors(&self, cells: &CellIndex, pos: &[[f64; 3]], xi: [f64; 3], pairs: &mut Pairs) {
-        let begin = pairs.j.len();
+    pub fn find_neighbors(&self, cells: &CellIndex, pos: &[[f64; 3]], coords: &Coords, xi: [f64; 3], pairs: &mut Pairs) {
+        let mut ranges = [(0, 0); 27];
+        let mut n_ranges = 0;
         self.for_each_range(cells, xi, |lo, hi| {
-            let mut n = pairs.j.len();
-            pairs.j.resize(n + (hi - lo), 0);
-            pairs.r.resize(n + (hi - lo), 0.0);
-            for (j, &xj) in pos[lo..hi].iter().enumerate() {
-                let d = self.separation(xi, xj);
-                let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                pairs.j[n] = (lo + j) as u32;
-                pairs.r[n] = r2;
-                n += (r2 < self.support2) as usize;
-            }
-            pairs.j.truncate(n);
-            pairs.r.truncate(n);
+            ranges[n_ranges] = (lo, hi);
+            n_ranges += 1;
         });
-        for r in &mut pairs.r[begin..] {
+        let ranges = &ranges[..n_ranges];
+        let candidates: usize = ranges.iter().map(|&(lo, hi)| hi - lo).sum();
+        let begin = pairs.len();
+        let (js, rs) = pairs.room(candidates);
+        let search = *self; // locals, so the loops keep them in registers
+        let mut n = 0;
+        for &(lo, hi) in ranges {
+            // r^2 into rs[n..], then compacted in place (the write index never passes the read index).
+            let base = n;
+            search.scan_r2(xi, coords, lo, &mut rs[base..base + (hi - lo)]);
+            for k in 0..hi - lo {
+                let j = lo + k;
+                let mut r2 = rs[base + k];
+                if r2.is_nan() {
+                    let d = search.separation(xi, pos[j]);
+                    r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                }
+                js[n] = j as u32;
+                rs[n] = r2;
+                n += (r2 < search.support2) as usize;
+            }
+        }
+        for r in &mut rs[..n] {
             *r = r.sqrt();
         }
-        pairs.dw.resize(pairs.j.len(), 0.0);
-        pairs.end.push(pairs.j.len() as u32);
+        pairs.close(begin + n);
+    }
+
+    /// r^2 = |x_i - x_j|^2 for j = lo, lo + 1, .. into `out`, with the minimum image taken
+    /// as in [`Search::separation`] but only for |d| < 0.49 L (d itself) and
+    /// 0.51 L < |d| < 1.49 L (d -+ L); elsewhere (and for non-finite d) r^2 is NaN and the
+    /// caller takes the full formula. Only the sign of a zero d differs from `separation`,
+    /// which r^2 does not see. No branches, so this loop runs two candidates at a time.
+    #[inline(always)]
+    fn scan_r2(&self, xi: [f64; 3], coords: &Coords, lo: usize, out: &mut [f64]) {
+        let n = out.len();
+        let (x, y, z) = (&coords.x[lo..lo + n], &coords.y[lo..lo + n], &coords.z[lo..lo + n]);
+        let [lx, ly, lz] = self.period;
+        let image = |d: f64, l: f64| {
+            let q = d.abs();
+            if q < 0.49 * l {
+                d
+            } else if q > 0.51 * l && q < 1.49 * l {
+                d - l.copysign(d)
+            } else {
+                f64::NAN
+            }
+        };
+        for k in 0..n {
+            let dx = image(xi[0] - x[k], lx);
+            let dy = image(xi[1] - y[k], ly);
+            let dz = image(xi[2] - z[k], lz);
+            out[k] = dx * dx + dy * dy + dz * dz;
+        }
+    }
+}
+
+/// Positions as three arrays (x, y, z), for the vectorised scan.
+#[derive(Clone, Debug, Default)]
+pub struct Coords {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub z: Vec<f64>,
+}
+
+impl Coords {
+    pub fn new(pos: &[[f64; 3]]) -> Coords {
+        let mut c = Coords::default();
+        c.fill(pos);
+        c
+    }
+
+    pub fn fill(&mut self, pos: &[[f64; 3]]) {
+        for (a, v) in [&mut self.x, &mut self.y, &mut self.z].into_iter().enumerate() {
+            v.clear();
+            v.extend(pos.iter().map(|p| p[a]));
+        }
     }
 }
 
@@ -262,7 +330,7 @@ pub struct ListChunk {
 }
 
 /// Neighbour lists of consecutive particles: particle k's pairs are the entries
-/// `end[k - 1]..end[k]`.
+/// `range(k)`. The buffers only grow, so refilling them every step allocates nothing.
 #[derive(Clone, Debug, Default)]
 pub struct Pairs {
     /// Sorted index of the neighbour.
@@ -271,6 +339,7 @@ pub struct Pairs {
     pub r: Vec<f64>,
     /// Kernel derivative dW/dr at r_ij.
     pub dw: Vec<f64>,
+    /// One past the last entry of each particle.
     end: Vec<u32>,
 }
 
@@ -283,10 +352,28 @@ impl NeighborLists {
 
 impl Pairs {
     pub fn clear(&mut self) {
-        self.j.clear();
-        self.r.clear();
-        self.dw.clear();
         self.end.clear();
+    }
+
+    /// Number of entries in use.
+    fn len(&self) -> usize {
+        self.end.last().map_or(0, |&e| e as usize)
+    }
+
+    /// Space for `count` more entries after the used ones: (j, r) to write into.
+    fn room(&mut self, count: usize) -> (&mut [u32], &mut [f64]) {
+        let (lo, hi) = (self.len(), self.len() + count);
+        if self.j.len() < hi {
+            self.j.resize(hi, 0);
+            self.r.resize(hi, 0.0);
+            self.dw.resize(hi, 0.0);
+        }
+        (&mut self.j[lo..hi], &mut self.r[lo..hi])
+    }
+
+    /// Ends the current particle's list at entry `end`.
+    fn close(&mut self, end: usize) {
+        self.end.push(end as u32);
     }
 
     /// The entries of the k-th particle.

@@ -39,6 +39,9 @@ pub struct GpuParams {
     pub wall_thickness: f32,
     pub clamp_negative: u32,
     pub support2: f32,
+    pub gravity_ramp: f32,
+    pub pressure_scale: f32,
+    pub pad: [u32; 2],
 }
 
 fn v4(a: [f64; 3]) -> [f32; 4] {
@@ -93,6 +96,9 @@ impl GpuParams {
             wall_thickness: (p.wall_layers as f64 * p.dx) as f32,
             clamp_negative: p.clamp_negative_pressure as u32,
             support2: (4.0 * p.h * p.h) as f32,
+            gravity_ramp: p.gravity_ramp as f32,
+            pressure_scale: (1.0 / p.gradient_factor) as f32,
+            pad: [0; 2],
         }
     }
 }
@@ -109,6 +115,9 @@ pub struct GpuClock {
     pub fail_code: u32,
     pub fail_id: u32,
     pub fail_steps: u32,
+    /// Simulation time at the start of the batch (for the gravity ramp).
+    pub t0: f32,
+    pub pad: [u32; 3],
 }
 
 /// The reduction record, laid out as `struct Partial` in `shaders/reduction.wgsl`.

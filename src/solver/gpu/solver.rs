@@ -2,7 +2,7 @@
 //! WGSL file (see [`super::shaders`]) mirroring the CPU function of the same name; the step
 //! order is the CPU reference's ([`crate::solver::cpu::CpuSolver::step`]). A batch of steps
 //! is recorded into one command buffer: the time step is chosen on the GPU by the
-//! reduction, so nothing is read back until the batch ends (then only the 32-byte clock).
+//! reduction, so nothing is read back until the batch ends (then only the 48-byte clock).
 
 use super::context::{GpuContext, dispatch_1d, grid_1d};
 use super::params::{GpuClock, GpuParams, GpuPartial};
@@ -147,7 +147,7 @@ impl GpuSolver {
             "wall_pressure",
             pass_source(k, shaders::WALL_PRESSURE),
             "main",
-            &[u, &wall_pos, &pos, &vel, &dens, &cells, &wall_state],
+            &[u, &wall_pos, &pos, &vel, &dens, &cells, &wall_state, &clock],
             nw,
             WG,
         )?;
@@ -155,7 +155,7 @@ impl GpuSolver {
             "forces",
             pass_source(k, shaders::FORCES),
             "main",
-            &[u, &pos, &vel, &dens, &cells, &wall_pos, &wall_state, &wall_cells, &acc],
+            &[u, &pos, &vel, &dens, &cells, &wall_pos, &wall_state, &wall_cells, &acc, &clock],
             n,
             WG,
         )?;
@@ -308,8 +308,8 @@ impl Backend for GpuSolver {
         self.n as usize
     }
 
-    fn advance(&mut self, remaining: f64, max_steps: u32) -> Result<Advance> {
-        let start = GpuClock { remaining: remaining as f32, ..Default::default() };
+    fn advance(&mut self, t: f64, remaining: f64, max_steps: u32) -> Result<Advance> {
+        let start = GpuClock { remaining: remaining as f32, t0: t as f32, ..Default::default() };
         self.ctx.queue.write_buffer(&self.clock, 0, bytemuck::bytes_of(&start));
         let mut enc = self.encoder();
         for _ in 0..max_steps {
