@@ -5,6 +5,7 @@
 //! physical parameters) -> `solver` (GPU via wgpu, CPU reference in f64) -> `record`
 //! (MCAP write/read) -> `inspect`.
 
+pub mod check;
 pub mod cli;
 pub mod error;
 pub mod inspect;

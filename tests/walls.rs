@@ -34,35 +34,61 @@ fn block_slides_down_a_frictionless_slope() {
     }
 }
 
-/// Fluid resting on the slope sees a complete kernel: its summation density is the rest
-/// density, as on the box's lattice-aligned walls.
+/// The slope's wall lattice is as complete as the box's own floor: at every height above
+/// it, the wall particles' kernel sum equals that of a lattice-aligned floor at the same
+/// height, so fluid on the slope is held up as it is on a flat floor.
 #[test]
-fn kernel_support_is_complete_on_the_slope() {
+fn slope_wall_is_as_complete_as_a_flat_floor() {
     let text = scene_text("inclined_slide.toml", &[]);
     let res = resolve(&text, &Overrides::default());
-    let mut cpu = backend(Which::Cpu, &res);
-    let f = cpu.frame(0.0, 0).unwrap();
     let p = &res.params;
-    let n = [0.5, 0.8660254037844386];
-    let mut near = Vec::new();
-    for (i, x) in f.position.iter().enumerate() {
-        let dist = (x[0] as f64) * n[0] + (x[1] as f64 - 0.3) * n[1];
-        // Near the slope, away from the block's free surfaces (its sides and top).
-        let inside = x[0] as f64 > 0.1 + 4.0 * p.h && (x[0] as f64) < 0.18 - 4.0 * p.h && (x[1] as f64) < 0.3 - 4.0 * p.h;
-        if dist < 2.0 * p.h && inside {
-            near.push(f.density[i] as f64 / p.rho0);
+    let k = p.kernel();
+    let (dx, support) = (p.dx, 2.0 * p.h);
+    let layers = p.wall_layers as i64;
+    let n = (support / dx).ceil() as i64 + 1;
+    // A flat floor: lattice points (i, -(l + 1/2), k) dx, probe at height d above it.
+    let floor_sum = |d: f64| -> f64 {
+        let mut s = 0.0;
+        for l in 0..layers {
+            for i in -n..=n {
+                for kk in -n..=n {
+                    let (x, y, z) = (i as f64 * dx, -(l as f64 + 0.5) * dx - d, kk as f64 * dx);
+                    s += k.w((x * x + y * y + z * z).sqrt());
+                }
+            }
+        }
+        s
+    };
+    let (theta, x0, y0) = (30f64.to_radians(), 0.3, 0.3 - 0.3 * 30f64.to_radians().tan());
+    let normal = [theta.sin(), theta.cos()];
+    let along = [theta.cos(), -theta.sin()];
+    let len = p.domain_len();
+    let mut worst: f64 = 0.0;
+    for step in 0..7 {
+        // Heights where the wall matters (at 2 dx the sum is within a hair of the support's
+        // edge and carries no weight).
+        for h in [0.5, 1.0, 1.5] {
+            // Probes spread along the slope, mid-domain, each at height h dx.
+            let s = (step as f64 - 3.0) * 0.37 * dx;
+            let probe = [x0 + s * along[0] + h * dx * normal[0], y0 + s * along[1] + h * dx * normal[1], 0.013];
+            let wall: f64 = res
+                .wall_pos
+                .iter()
+                .map(|w| {
+                    let mut d = [probe[0] - w[0], probe[1] - w[1], probe[2] - w[2]];
+                    d[2] -= len[2] * (d[2] / len[2]).round();
+                    k.w((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt())
+                })
+                .sum();
+            let flat = floor_sum(h * dx);
+            worst = worst.max((wall / flat - 1.0).abs());
         }
     }
-    assert!(near.len() >= 10, "only {} particles checked", near.len());
-    let mean = near.iter().sum::<f64>() / near.len() as f64;
-    let spread = near.iter().map(|r| (r - 1.0).abs()).fold(0.0, f64::max);
-    eprintln!("{} particles near the slope: mean density {mean:.4} rho0, worst {spread:.4}", near.len());
-    // The fluid lattice meets the slope's lattice at an angle, so each particle's distance
-    // to the first wall layer differs: individual densities scatter, their mean must not.
-    // 2 % on the mean: the lattice sum's own discreteness is ~1 % at h/dx = 1.3. A missing
-    // or misplaced wall layer costs 10-25 % (measured here: mean 0.992, worst particle 0.10).
-    assert!((mean - 1.0).abs() < 0.02, "mean density near the slope {mean} rho0");
-    assert!(spread < 0.25, "a particle near the slope has density off by {spread}");
+    eprintln!("slope wall kernel sum vs flat floor: worst {:.2} %", worst * 100.0);
+    // 5 % (measured 2.3 %): the probe's offset within the slope's lattice cell varies along the slope (the
+    // flat reference sits over a lattice point), which moves the sum a few percent at
+    // h/dx = 1.3; a missing wall layer or a wrong depth costs 20 % and more.
+    assert!(worst < 0.05, "slope wall kernel sum differs from a flat floor's by {:.1} %", worst * 100.0);
 }
 
 #[test]

@@ -157,10 +157,12 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
                 let x = [lattice(0, i), lattice(1, j), lattice(2, k)];
                 let block = scene.fluid.iter().find(|b| (0..3).all(|a| x[a] >= b.min[a] && x[a] < block_max(b, a)));
                 let Some(block) = block else { continue };
-                // A lattice point stands for the cube around it: keep it when its centre is
-                // on the fluid side, so the fluid volume is right on average even where the
-                // plane cuts the lattice at an angle.
-                if planes.iter().any(|pl| signed(x, pl) < 0.0) {
+                // Keep fluid centres at least dx/2 above a plane, the clearance they have at
+                // the box walls. Where the plane cuts the lattice at an angle this leaves a
+                // gap of dx/2 on average that the fluid closes by settling onto the plane;
+                // keeping every centre on the fluid side instead puts some particles dx/2
+                // from a wall particle and the start-up pressure spike jolts them at ~1 m/s.
+                if planes.iter().any(|pl| signed(x, pl) < 0.5 * dx - 1e-9 * dx) {
                     continue;
                 }
                 fluid_pos.push(x);

@@ -105,8 +105,6 @@ pub struct Search {
     len: [f64; 3],
     /// Kernel support squared, (2h)^2.
     support2: f64,
-    /// The period on periodic axes, infinity on the others (for [`Search::scan_r2`]).
-    period: [f64; 3],
 }
 
 impl Search {
@@ -116,7 +114,6 @@ impl Search {
             periodic: params.periodic,
             len: params.domain_len(),
             support2: (2.0 * params.h) * (2.0 * params.h),
-            period: [0, 1, 2].map(|a| if params.periodic[a] { params.domain_len()[a] } else { f64::INFINITY }),
         }
     }
 
@@ -149,19 +146,28 @@ impl Search {
         (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
     }
 
-    /// Calls `f(lo, hi)` for the sorted indices of the cells around `xi`, in the fixed
-    /// order: cells z-major (offsets -1, 0, 1 on each axis), then sorted index. Cells next
-    /// to each other along x come as one range.
+    /// Calls `f(lo, hi, image)` for the sorted indices of the cells around `xi`, in the
+    /// fixed order: cells z-major (offsets -1, 0, 1 on each axis), then sorted index. Cells
+    /// next to each other along x come as one range. `image` tells, per axis, which image
+    /// of the range's cell lies next to `xi` (for [`Search::scan_r2`]).
     #[inline(always)]
-    fn for_each_range(&self, cells: &CellIndex, xi: [f64; 3], mut f: impl FnMut(usize, usize)) {
+    fn for_each_range(&self, cells: &CellIndex, xi: [f64; 3], mut f: impl FnMut(usize, usize, [Image; 3])) {
         let g = &self.grid;
-        let visit = |axis: usize| -> ([u32; 3], usize) {
+        let visit = |axis: usize| -> ([(u32, Image); 3], usize) {
             let c = g.coord(xi[axis], axis);
-            let mut out = [0; 3];
+            let mut out = [(0, Image::ANY); 3];
             let mut n = 0;
             for &o in axis_offsets(g, self.periodic[axis], axis) {
                 if let Some(v) = neighbor_coord(g, self.periodic[axis], axis, c, o) {
-                    out[n] = v;
+                    let image = if !self.periodic[axis] {
+                        Image::ANY
+                    } else {
+                        // Across the period's end the cell lies one period away.
+                        let unwrapped = c as i32 + o;
+                        let l = self.len[axis];
+                        Image::periodic(if unwrapped < 0 { l } else if unwrapped >= g.dims[axis] as i32 { -l } else { 0.0 }, l)
+                    };
+                    out[n] = (v, image);
                     n += 1;
                 }
             }
@@ -171,17 +177,18 @@ impl Search {
         let (ys, ny) = visit(1);
         let (xs, nx) = visit(0);
         let first = &cells.first;
-        for &cz in &zs[..nz] {
-            for &cy in &ys[..ny] {
+        for &(cz, iz) in &zs[..nz] {
+            for &(cy, iy) in &ys[..ny] {
                 let row = ((cz * g.dims[1] + cy) * g.dims[0]) as usize;
                 let mut k = 0;
                 while k < nx {
                     // Merge x cells with consecutive keys (no wrap between them).
                     let mut last = k;
-                    while last + 1 < nx && xs[last + 1] == xs[last] + 1 {
+                    while last + 1 < nx && xs[last + 1].0 == xs[last].0 + 1 && xs[last + 1].1 == xs[k].1 {
                         last += 1;
                     }
-                    f(first[row + xs[k] as usize] as usize, first[row + xs[last] as usize + 1] as usize);
+                    let (lo, hi) = (first[row + xs[k].0 as usize], first[row + xs[last].0 as usize + 1]);
+                    f(lo as usize, hi as usize, [xs[k].1, iy, iz]);
                     k = last + 1;
                 }
             }
@@ -192,7 +199,7 @@ impl Search {
     /// kernel support of `xi`, in a fixed order: cells z-major, then sorted index.
     #[inline(always)]
     pub fn for_each_neighbor(&self, cells: &CellIndex, pos: &[[f64; 3]], xi: [f64; 3], mut f: impl FnMut(usize, [f64; 3], f64)) {
-        self.for_each_range(cells, xi, |lo, hi| {
+        self.for_each_range(cells, xi, |lo, hi, _| {
             for (j, &xj) in pos[lo..hi].iter().enumerate() {
                 let d = self.separation(xi, xj);
                 let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
@@ -205,71 +212,155 @@ impl Search {
 
     /// Appends the neighbours of `xi` among `pos` (also given as `coords`) to `pairs`, in
     /// the order of [`Search::for_each_neighbor`], as one more particle's list: index j and
-    /// distance r (dW/dr is left for the caller to fill). Each run of candidates is done in
-    /// two loops: r^2 of all of them ([`Search::scan_r2`], which the compiler vectorises),
-    /// then the selection r^2 < (2h)^2 without a branch, so the ~15 % hits among the
-    /// candidates of the 27 cells cost no mispredictions.
-    #[inline(always)]
+    /// distance r (dW/dr is left for the caller to fill). Each run of candidates takes two
+    /// loops: r^2 of all of them ([`Search::scan_r2`], vectorised), then [`select`] keeps
+    /// those with r^2 < (2h)^2, without a branch, so the ~15 % hits among the candidates
+    /// of the 27 cells cost no mispredictions.
+    ///
+    /// On x86-64 CPUs with AVX-512 this is compiled a second time for AVX-512 (eight
+    /// candidates at a time, [`select_avx512`]) and that copy is used. Same IEEE operations,
+    /// same bits: Rust never fuses a * b + c or reorders floating-point arithmetic.
     pub fn find_neighbors(&self, cells: &CellIndex, pos: &[[f64; 3]], coords: &Coords, xi: [f64; 3], pairs: &mut Pairs) {
-        let mut ranges = [(0, 0); 27];
-        let mut n_ranges = 0;
-        self.for_each_range(cells, xi, |lo, hi| {
-            ranges[n_ranges] = (lo, hi);
-            n_ranges += 1;
-        });
-        let ranges = &ranges[..n_ranges];
-        let candidates: usize = ranges.iter().map(|&(lo, hi)| hi - lo).sum();
-        let begin = pairs.len();
-        let (js, rs) = pairs.room(candidates);
-        let search = *self; // locals, so the loops keep them in registers
-        let mut n = 0;
-        for &(lo, hi) in ranges {
-            // r^2 into rs[n..], then compacted in place (the write index never passes the read index).
-            let base = n;
-            search.scan_r2(xi, coords, lo, &mut rs[base..base + (hi - lo)]);
-            for k in 0..hi - lo {
-                let j = lo + k;
-                let mut r2 = rs[base + k];
-                if r2.is_nan() {
-                    let d = search.separation(xi, pos[j]);
-                    r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                }
-                js[n] = j as u32;
-                rs[n] = r2;
-                n += (r2 < search.support2) as usize;
+        #[cfg(target_arch = "x86_64")]
+        if has_avx512() {
+            #[target_feature(enable = "avx512f,avx512vl")]
+            fn avx512(s: &Search, cells: &CellIndex, pos: &[[f64; 3]], coords: &Coords, xi: [f64; 3], pairs: &mut Pairs) {
+                s.find_neighbors_impl::<true>(cells, pos, coords, xi, pairs)
             }
+            // SAFETY: the CPU has AVX-512F and VL (checked by `has_avx512`).
+            return unsafe { avx512(self, cells, pos, coords, xi, pairs) };
         }
-        for r in &mut rs[..n] {
-            *r = r.sqrt();
-        }
-        pairs.close(begin + n);
+        self.find_neighbors_impl::<false>(cells, pos, coords, xi, pairs)
     }
 
-    /// r^2 = |x_i - x_j|^2 for j = lo, lo + 1, .. into `out`, with the minimum image taken
-    /// as in [`Search::separation`] but only for |d| < 0.49 L (d itself) and
-    /// 0.51 L < |d| < 1.49 L (d -+ L); elsewhere (and for non-finite d) r^2 is NaN and the
-    /// caller takes the full formula. Only the sign of a zero d differs from `separation`,
-    /// which r^2 does not see. No branches, so this loop runs two candidates at a time.
+    /// [`Search::find_neighbors`]; `AVX512`: selects with [`select_avx512`], only to be set
+    /// where the CPU has AVX-512F and VL.
     #[inline(always)]
-    fn scan_r2(&self, xi: [f64; 3], coords: &Coords, lo: usize, out: &mut [f64]) {
+    fn find_neighbors_impl<const AVX512: bool>(&self, cells: &CellIndex, pos: &[[f64; 3]], coords: &Coords, xi: [f64; 3], pairs: &mut Pairs) {
+        let search = *self; // locals, so the loops keep them in registers
+        let begin = pairs.len();
+        let mut n = begin;
+        self.for_each_range(cells, xi, |lo, hi, image| {
+            // r^2 into rs, then compacted in place.
+            let (js, rs) = pairs.room(n, hi - lo);
+            if !search.scan_r2(xi, coords, lo, image, rs) {
+                for (k, r2) in rs.iter_mut().enumerate() {
+                    let d = search.separation(xi, pos[lo + k]);
+                    *r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                }
+            }
+            n += if AVX512 {
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: AVX512 is only set where the CPU has AVX-512F and VL.
+                unsafe {
+                    select_avx512(rs, js, lo, search.support2)
+                }
+                #[cfg(not(target_arch = "x86_64"))]
+                unreachable!()
+            } else {
+                select(rs, js, lo, search.support2)
+            };
+        });
+        for r in &mut pairs.r[begin..n] {
+            *r = r.sqrt();
+        }
+        pairs.close(n);
+    }
+
+    /// r^2 = |x_i - x_j|^2 for j = lo, lo + 1, .. into `out`, taking on each axis the image
+    /// `image` says (d + shift). Returns whether that was the minimum image of
+    /// [`Search::separation`] for every j (see [`Image`]); if not, the caller recomputes.
+    /// No branches, so the compiler vectorises the loop.
+    #[inline(always)]
+    fn scan_r2(&self, xi: [f64; 3], coords: &Coords, lo: usize, image: [Image; 3], out: &mut [f64]) -> bool {
         let n = out.len();
         let (x, y, z) = (&coords.x[lo..lo + n], &coords.y[lo..lo + n], &coords.z[lo..lo + n]);
-        let [lx, ly, lz] = self.period;
-        let image = |d: f64, l: f64| {
-            let q = d.abs();
-            if q < 0.49 * l {
-                d
-            } else if q > 0.51 * l && q < 1.49 * l {
-                d - l.copysign(d)
-            } else {
-                f64::NAN
-            }
-        };
+        let mut all_inside = true;
         for k in 0..n {
-            let dx = image(xi[0] - x[k], lx);
-            let dy = image(xi[1] - y[k], ly);
-            let dz = image(xi[2] - z[k], lz);
-            out[k] = dx * dx + dy * dy + dz * dz;
+            let d = [xi[0] - x[k], xi[1] - y[k], xi[2] - z[k]];
+            for a in 0..3 {
+                all_inside &= (image[a].lo < d[a]) & (d[a] < image[a].hi);
+            }
+            let t = [0, 1, 2].map(|a| d[a] + image[a].shift);
+            out[k] = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
+        }
+        all_inside
+    }
+}
+
+/// Keeps the candidates lo, lo + 1, .. whose r^2 (in `rs`) is below `support2`, in order:
+/// moves their r^2 to the front of `rs` and writes their indices to the front of `js`.
+/// Returns how many. Writes every candidate and advances by the test's result, so there is
+/// no branch to mispredict.
+#[inline(always)]
+fn select(rs: &mut [f64], js: &mut [u32], lo: usize, support2: f64) -> usize {
+    let mut m = 0;
+    for k in 0..rs.len() {
+        let r2 = rs[k]; // m <= k: the write never passes the read
+        js[m] = (lo + k) as u32;
+        rs[m] = r2;
+        m += (r2 < support2) as usize;
+    }
+    m
+}
+
+/// [`select`] with AVX-512 compress-stores, eight candidates at a time; the same result.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl")]
+fn select_avx512(rs: &mut [f64], js: &mut [u32], lo: usize, support2: f64) -> usize {
+    use std::arch::x86_64::*;
+    let n = rs.len();
+    assert!(js.len() >= n && lo + n <= i32::MAX as usize);
+    let limit = _mm512_set1_pd(support2);
+    let mut index = _mm256_add_epi32(_mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), _mm256_set1_epi32(lo as i32));
+    let mut m = 0;
+    for k in (0..n).step_by(8) {
+        let lanes: __mmask8 = if n - k >= 8 { 0xff } else { (1u8 << (n - k)) - 1 };
+        // SAFETY: the load reads rs[k..k + 8] where `lanes` is set, all < n; the stores
+        // write popcount(hit) <= lanes entries at m <= k, so below k + lanes <= n (and
+        // after what was read: the r^2 at k.. are in `r2` already).
+        unsafe {
+            let r2 = _mm512_maskz_loadu_pd(lanes, rs.as_ptr().add(k));
+            let hit = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(lanes, r2, limit); // r2 < support2, false for NaN
+            _mm512_mask_compressstoreu_pd(rs.as_mut_ptr().add(m), hit, r2);
+            _mm256_mask_compressstoreu_epi32(js.as_mut_ptr().add(m) as *mut i32, hit, index);
+            m += hit.count_ones() as usize;
+        }
+        index = _mm256_add_epi32(index, _mm256_set1_epi32(8));
+    }
+    m
+}
+
+/// Whether the CPU has AVX-512F and VL (checked once, then cached by std).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn has_avx512() -> bool {
+    std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl")
+}
+
+/// Which image of a neighbour cell is next to a particle, along one axis: for
+/// lo < d < hi the minimum image of [`Search::separation`] is d + shift. On a periodic axis
+/// of length L, (shift, lo, hi) = (0, -0.49 L, 0.49 L) for a cell on the same side of the
+/// period's end, (-L, 0.51 L, 1.49 L) or (L, -1.49 L, -0.51 L) for one across it; there
+/// d + 0 has the square of the exact d + 0.0, and d -+ L is exactly d - copysign(L, d).
+/// On other axes d itself, always.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Image {
+    shift: f64,
+    lo: f64,
+    hi: f64,
+}
+
+impl Image {
+    const ANY: Image = Image { shift: 0.0, lo: f64::NEG_INFINITY, hi: f64::INFINITY };
+
+    fn periodic(shift: f64, l: f64) -> Image {
+        if shift > 0.0 {
+            Image { shift, lo: -1.49 * l, hi: -0.51 * l }
+        } else if shift < 0.0 {
+            Image { shift, lo: 0.51 * l, hi: 1.49 * l }
+        } else {
+            Image { shift: 0.0, lo: -0.49 * l, hi: 0.49 * l }
         }
     }
 }
@@ -360,9 +451,9 @@ impl Pairs {
         self.end.last().map_or(0, |&e| e as usize)
     }
 
-    /// Space for `count` more entries after the used ones: (j, r) to write into.
-    fn room(&mut self, count: usize) -> (&mut [u32], &mut [f64]) {
-        let (lo, hi) = (self.len(), self.len() + count);
+    /// The entries `at..at + count` (growing the buffers if need be): (j, r) to write into.
+    fn room(&mut self, at: usize, count: usize) -> (&mut [u32], &mut [f64]) {
+        let (lo, hi) = (at, at + count);
         if self.j.len() < hi {
             self.j.resize(hi, 0);
             self.r.resize(hi, 0.0);
@@ -445,4 +536,96 @@ mod tests {
             }
         }
     }
+
+    /// `find_neighbors` (both compiled copies) lists exactly what `for_each_neighbor`
+    /// visits, in the same order, with the same r, on grids with and without periodic axes,
+    /// also with periods of one, two and three cells.
+    #[test]
+    fn find_neighbors_matches_for_each_neighbor() {
+        let support = 0.1;
+        for (periodic, dims) in [
+            ([false, false, true], [7, 5, 4]),
+            ([true, false, true], [3, 6, 2]),
+            ([true, true, true], [1, 2, 3]),
+            ([false, false, false], [6, 6, 6]),
+        ] {
+            let cell = [0, 1, 2].map(|a| if periodic[a] { 0.11 } else { support });
+            let origin = [0, 1, 2].map(|a| if periodic[a] { 0.0 } else { -0.05 });
+            let len = [0, 1, 2].map(|a| if periodic[a] { cell[a] * dims[a] as f64 } else { 0.6 });
+            let grid = Grid { origin, cell, dims };
+            let search = Search { grid, periodic, len, support2: support * support };
+            // A jittered lattice, some particles outside the grid on walled axes.
+            let mut u = 0.318_309_886_f64;
+            let mut next = || {
+                u = (u * 997.0 + 0.123_456_7).fract();
+                u
+            };
+            let mut pos: Vec<[f64; 3]> = (0..3000)
+                .map(|_| [0, 1, 2].map(|a| if periodic[a] { next() * len[a] } else { -0.08 + 0.66 * next() }))
+                .collect();
+            pos.push(pos[0]); // a coincident pair
+            let keys: Vec<u32> = pos.iter().map(|&x| grid.key(x)).collect();
+            let (mut perm, mut cells) = (Vec::new(), CellIndex::default());
+            sort_by_cell(&keys, grid.cell_count() as usize, &mut perm, &mut cells);
+            let pos: Vec<[f64; 3]> = perm.iter().map(|&k| pos[k as usize]).collect();
+            let coords = Coords::new(&pos);
+            let (mut fast, mut generic) = (Pairs::default(), Pairs::default());
+            let (mut claimed, mut ranges) = (0, 0);
+            for (i, &xi) in pos.iter().enumerate() {
+                let mut want = Vec::new();
+                search.for_each_neighbor(&cells, &pos, xi, |j, _, r| want.push((j as u32, r.to_bits())));
+                search.find_neighbors(&cells, &pos, &coords, xi, &mut fast);
+                search.find_neighbors_impl::<false>(&cells, &pos, &coords, xi, &mut generic);
+                for got in [&fast, &generic] {
+                    let got: Vec<(u32, u64)> = got.range(i).map(|n| (got.j[n], got.r[n].to_bits())).collect();
+                    assert_eq!(got, want, "particle {i} at {xi:?}, periodic {periodic:?}");
+                }
+                // Where the scan claims the image, it has the exact r^2 of every candidate.
+                search.for_each_range(&cells, xi, |lo, hi, image| {
+                    let mut r2 = vec![0.0; hi - lo];
+                    if search.scan_r2(xi, &coords, lo, image, &mut r2) {
+                        for (k, &r2) in r2.iter().enumerate() {
+                            let d = search.separation(xi, pos[lo + k]);
+                            let exact: f64 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                            assert_eq!(r2.to_bits(), exact.to_bits(), "{xi:?} {:?} {image:?}", pos[lo + k]);
+                        }
+                        claimed += 1;
+                    }
+                    ranges += 1;
+                });
+            }
+            if (0..3).all(|a| !periodic[a] || dims[a] >= 4) {
+                assert!(claimed * 10 > ranges * 9, "{claimed} of {ranges} ranges in the fast path");
+            }
+        }
+    }
+
+
+    /// The AVX-512 selection keeps what the scalar one keeps, for every tail length, with
+    /// NaN and boundary values.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn select_avx512_matches_select() {
+        if !has_avx512() {
+            return;
+        }
+        let mut u = 0.271_828_f64;
+        for len in 0..40 {
+            let r2: Vec<f64> = (0..len)
+                .map(|k| {
+                    u = (u * 613.0 + 0.31).fract();
+                    [f64::NAN, 1.0, f64::from_bits(1.0f64.to_bits() - 1), u * 2.0][k % 4]
+                })
+                .collect();
+            let (mut ra, mut ja) = (r2.clone(), vec![0; len]);
+            let (mut rb, mut jb) = (r2.clone(), vec![0; len]);
+            let ma = select(&mut ra, &mut ja, 1000, 1.0);
+            // SAFETY: checked above.
+            let mb = unsafe { select_avx512(&mut rb, &mut jb, 1000, 1.0) };
+            assert_eq!(ma, mb, "length {len}");
+            assert_eq!(ja[..ma], jb[..mb]);
+            assert_eq!(ra[..ma].iter().map(|x| x.to_bits()).collect::<Vec<_>>(), rb[..mb].iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+        }
+    }
+
 }
