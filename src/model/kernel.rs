@@ -77,13 +77,19 @@ impl Kernel {
     /// Sum of W over a full simple-cubic lattice of spacing `dx`, self included. Particles
     /// get volume 1 / (this sum) so that a full lattice starts exactly at rest density.
     pub fn lattice_sum(&self, dx: f64) -> f64 {
+        self.sum_over_lattice(dx, |r, _| self.w(r))
+    }
+
+    /// Sum of `f(r, y)` over the simple-cubic lattice points of spacing `dx` within the
+    /// support (self included, r = 0), y being the point's second coordinate.
+    fn sum_over_lattice(&self, dx: f64, f: impl Fn(f64, f64) -> f64) -> f64 {
         let n = (self.support() / dx).ceil() as i64;
         let mut sum = 0.0;
         for i in -n..=n {
             for j in -n..=n {
                 for k in -n..=n {
                     let r = dx * ((i * i + j * j + k * k) as f64).sqrt();
-                    sum += self.w(r);
+                    sum += f(r, dx * j as f64);
                 }
             }
         }
@@ -99,20 +105,8 @@ impl Kernel {
     /// (hydrostatics) is balanced exactly on the rest lattice; being one constant for all
     /// pairs, the force stays antisymmetric and momentum is conserved.
     pub fn gradient_lattice_factor(&self, dx: f64) -> f64 {
-        let n = (self.support() / dx).ceil() as i64;
-        let mut sum = 0.0;
-        for i in -n..=n {
-            for j in -n..=n {
-                for k in -n..=n {
-                    let r = dx * ((i * i + j * j + k * k) as f64).sqrt();
-                    if r > 0.0 {
-                        // f = y at the origin: f_j - f_i = y_j, grad_i W_ij . e_y = -y_j W'(r)/r.
-                        let y = dx * j as f64;
-                        sum -= y * y * self.dw_dr(r) / r;
-                    }
-                }
-            }
-        }
+        // f = y at the origin: f_j - f_i = y_j, grad_i W_ij . e_y = -y_j W'(r)/r.
+        let sum = self.sum_over_lattice(dx, |r, y| if r > 0.0 { -y * y * self.dw_dr(r) / r } else { 0.0 });
         sum / self.lattice_sum(dx)
     }
 
@@ -123,22 +117,9 @@ impl Kernel {
     /// makes it exact for quadratic fields on the rest lattice, the global counterpart of
     /// the per-particle correction of Fatehi & Manzari (2011).
     pub fn laplacian_lattice_factor(&self, dx: f64) -> f64 {
-        let n = (self.support() / dx).ceil() as i64;
         let eta2 = 0.01 * self.h * self.h;
-        let mut sum = 0.0;
-        for i in -n..=n {
-            for j in -n..=n {
-                for k in -n..=n {
-                    let r2 = dx * dx * (i * i + j * j + k * k) as f64;
-                    if r2 > 0.0 {
-                        let r = r2.sqrt();
-                        // Laplacian of f = y^2 / 2 at the origin: f_i - f_j = -y_j^2 / 2.
-                        let y2 = dx * dx * (j * j) as f64;
-                        sum -= r * self.dw_dr(r) * y2 / (r2 + eta2);
-                    }
-                }
-            }
-        }
+        // Laplacian of f = y^2 / 2 at the origin: f_i - f_j = -y_j^2 / 2.
+        let sum = self.sum_over_lattice(dx, |r, y| if r > 0.0 { -r * self.dw_dr(r) * y * y / (r * r + eta2) } else { 0.0 });
         sum / self.lattice_sum(dx)
     }
 }
