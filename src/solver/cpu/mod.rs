@@ -131,7 +131,6 @@ impl CpuSolver {
     fn evaluate(&mut self) {
         // Forces act with gravity as it is at the state's time (the ramp, if any).
         let prm = &Params { gravity: self.params.gravity_at(self.t), ..self.params.clone() };
-        let t0 = std::time::Instant::now(); // TEMP-PROF
         // cell_keys, radix sort + cell_ranges (a stable counting sort), reorder.
         let grid = prm.grid;
         self.keys.par_iter_mut().zip(&self.pos).for_each(|(k, &x)| *k = grid.key(x));
@@ -148,7 +147,6 @@ impl CpuSolver {
             self.order[id as usize] = i as u32;
         }
 
-        let t1 = std::time::Instant::now(); // TEMP-PROF
         density::density(
             prm,
             &self.pos,
@@ -163,7 +161,6 @@ impl CpuSolver {
             &mut self.p,
             &mut self.lists,
         );
-        let t2 = std::time::Instant::now(); // TEMP-PROF
         wall_pressure::wall_pressure(
             prm,
             &self.wall_pos,
@@ -178,10 +175,7 @@ impl CpuSolver {
         );
         let fluid = FluidView { pos: &self.pos, vel: &self.vel, volume: &self.volume, rho: &self.rho, p: &self.p };
         let wall = WallView { pos: &self.wall_pos, vel: &self.wall_vel, rho: &self.wall_rho, p: &self.wall_p };
-        let t3 = std::time::Instant::now(); // TEMP-PROF
         forces::forces(prm, &fluid, &wall, &self.lists, &mut self.acc);
-        let t4 = std::time::Instant::now(); // TEMP-PROF
-        prof_add([t1 - t0, t2 - t1, t3 - t2, t4 - t3]); // TEMP-PROF
     }
 
     /// One kick-drift-kick step of at most `remaining` seconds. Order of passes (the GPU
@@ -297,17 +291,3 @@ impl Backend for CpuSolver {
         })
     }
 }
-
-// TEMP-PROF-BEGIN
-static PROF: std::sync::Mutex<[f64; 5]> = std::sync::Mutex::new([0.0; 5]);
-fn prof_add(d: [std::time::Duration; 4]) {
-    let mut p = PROF.lock().unwrap();
-    for k in 0..4 {
-        p[k] += d[k].as_secs_f64();
-    }
-    p[4] += 1.0;
-    if std::env::var_os("POWDER_CPU_PROF").is_some() && (p[4] as u64) % 20 == 0 {
-        eprintln!("PROF n={} sort={:.4} density={:.4} wall={:.4} forces={:.4} (s/eval)", p[4], p[0] / p[4], p[1] / p[4], p[2] / p[4], p[3] / p[4]);
-    }
-}
-// TEMP-PROF-END
