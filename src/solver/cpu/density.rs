@@ -8,7 +8,9 @@
 //! 1/sigma_i in `volume`. `coords` and `wall_coords` are `pos` and `wall_pos` as x, y, z
 //! arrays, for the search.
 
-use super::neighbors::{CHUNK, CellIndex, Coords, NeighborLists, Search};
+#[cfg(target_arch = "x86_64")]
+use super::neighbors::has_avx512;
+use super::neighbors::{CHUNK, CellIndex, Coords, ListChunk, NeighborLists, Search};
 use crate::model::Params;
 use rayon::prelude::*;
 
@@ -21,15 +23,13 @@ pub fn density(
     wall_pos: &[[f64; 3]],
     wall_coords: &Coords,
     wall_cells: &CellIndex,
+    wall_near: &[bool],
     sigma: &mut [f64],
     volume: &mut [f64],
     rho: &mut [f64],
     p: &mut [f64],
     lists: &mut NeighborLists,
 ) {
-    let kernel = params.kernel();
-    let tait = params.tait();
-    let search = Search::new(params);
     lists.resize(pos.len());
     let chunks = (
         sigma.par_chunks_mut(CHUNK),
@@ -39,24 +39,75 @@ pub fn density(
         lists.chunks.par_iter_mut(),
     );
     chunks.into_par_iter().enumerate().for_each(|(c, (sigma, volume, rho, p, list))| {
-        list.fluid.clear();
-        list.wall.clear();
-        for k in 0..sigma.len() {
-            let xi = pos[c * CHUNK + k];
-            search.find_neighbors(fluid_cells, pos, coords, xi, &mut list.fluid);
-            search.find_neighbors(wall_cells, wall_pos, wall_coords, xi, &mut list.wall);
-            let mut sum = 0.0;
-            for pairs in [&mut list.fluid, &mut list.wall] {
-                for n in pairs.range(k) {
-                    let r = pairs.r[n];
-                    sum += kernel.w(r);
-                    pairs.dw[n] = kernel.dw_dr(r); // for the force pass
-                }
-            }
-            sigma[k] = sum;
-            volume[k] = 1.0 / sum;
-            rho[k] = params.mass * sum;
-            p[k] = tait.pressure(rho[k]);
+        let out = Out { sigma, volume, rho, p };
+        let fluid = (pos, coords, fluid_cells);
+        let wall = (wall_pos, wall_coords, wall_cells);
+        let fluid_wall = (fluid, wall, wall_near);
+        #[cfg(target_arch = "x86_64")]
+        if has_avx512() {
+            // SAFETY: the CPU has AVX-512F and VL.
+            return unsafe { density_chunk_avx512(params, fluid_wall, c * CHUNK, out, list) };
         }
+        density_chunk(params, fluid_wall, c * CHUNK, out, list)
     });
+}
+
+/// A particle set for the search: sorted positions, as x, y, z arrays, and the cell table.
+type Set<'a> = (&'a [[f64; 3]], &'a Coords, &'a CellIndex);
+
+/// The fluid, the walls, and per cell whether walls are around it
+/// ([`Search::occupied_around`]).
+type Sets<'a> = (Set<'a>, Set<'a>, &'a [bool]);
+
+/// The results for the particles of one chunk.
+struct Out<'a> {
+    sigma: &'a mut [f64],
+    volume: &'a mut [f64],
+    rho: &'a mut [f64],
+    p: &'a mut [f64],
+}
+
+/// [`density_chunk`] compiled for AVX-512 (the same IEEE operations, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl")]
+fn density_chunk_avx512(params: &Params, sets: Sets, first: usize, out: Out, list: &mut ListChunk) {
+    density_chunk(params, sets, first, out, list)
+}
+
+/// Density of the particles `first..` of one chunk, and their neighbour lists.
+#[inline(always)]
+fn density_chunk(params: &Params, sets: Sets, first: usize, out: Out, list: &mut ListChunk) {
+    let ((pos, coords, cells), (wall_pos, wall_coords, wall_cells), wall_near) = sets;
+    let kernel = params.kernel();
+    let tait = params.tait();
+    let search = Search::new(params);
+    let mut w = Vec::new();
+    list.fluid.clear();
+    list.wall.clear();
+    for k in 0..out.sigma.len() {
+        let xi = pos[first + k];
+        search.find_neighbors(cells, pos, coords, xi, &mut list.fluid);
+        if wall_near[params.grid.key(xi) as usize] {
+            search.find_neighbors(wall_cells, wall_pos, wall_coords, xi, &mut list.wall);
+        } else {
+            list.wall.close_empty();
+        }
+        let mut sum = 0.0;
+        for pairs in [&mut list.fluid, &mut list.wall] {
+            // W and dW/dr (kept for the force pass) of all pairs, then the sum in list order.
+            let range = pairs.range(k);
+            w.resize(range.len(), 0.0);
+            for (w, (&r, dw)) in w.iter_mut().zip(pairs.r[range.clone()].iter().zip(&mut pairs.dw[range])) {
+                *w = kernel.w(r);
+                *dw = kernel.dw_dr(r);
+            }
+            for &w in &w {
+                sum += w;
+            }
+        }
+        out.sigma[k] = sum;
+        out.volume[k] = 1.0 / sum;
+        out.rho[k] = params.mass * sum;
+        out.p[k] = tait.pressure(out.rho[k]);
+    }
 }

@@ -2,27 +2,28 @@
 //! `shaders/kick.wgsl`: symplectic, second order, one force evaluation per step.
 
 use crate::model::Params;
+use rayon::prelude::*;
 
 /// v += dt/2 a; x += dt v; wrap periodic axes.
 pub fn kick_drift(params: &Params, dt: f64, pos: &mut [[f64; 3]], vel: &mut [[f64; 3]], acc: &[[f64; 3]]) {
     let len = params.domain_len();
-    for i in 0..pos.len() {
+    (pos, vel, acc).into_par_iter().with_min_len(1024).for_each(|(x, v, acc)| {
         for a in 0..3 {
-            vel[i][a] += 0.5 * dt * acc[i][a];
-            pos[i][a] += dt * vel[i][a];
+            v[a] += 0.5 * dt * acc[a];
+            x[a] += dt * v[a];
             if params.periodic[a] {
                 let lo = params.domain_min[a];
-                pos[i][a] = lo + (pos[i][a] - lo).rem_euclid(len[a]);
+                x[a] = lo + (x[a] - lo).rem_euclid(len[a]);
             }
         }
-    }
+    });
 }
 
 /// v += dt/2 a.
 pub fn kick(dt: f64, vel: &mut [[f64; 3]], acc: &[[f64; 3]]) {
-    for (v, a) in vel.iter_mut().zip(acc) {
+    vel.par_iter_mut().zip(acc).with_min_len(1024).for_each(|(v, a)| {
         for k in 0..3 {
             v[k] += 0.5 * dt * a[k];
         }
-    }
+    });
 }

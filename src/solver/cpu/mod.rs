@@ -1,6 +1,14 @@
 //! The CPU reference solver: the same discretisation as the GPU shaders, in f64, written
 //! to be read. Each pass is a function with the same name as its WGSL file, so the two can
 //! be compared line by line; tests use this backend as the oracle for the GPU.
+//!
+//! For speed, without changing a bit of the result: the neighbours are searched once per
+//! step, in `density`, and kept ([`neighbors::NeighborLists`], with r and dW/dr) for
+//! `forces`; the search tests its candidates without branches, eight at a time with
+//! AVX-512 where the CPU has it; and the work is split into chunks of a fixed size, each
+//! particle's sums running in the same order (fluid neighbours by cell z, y, x, then sorted
+//! index; then the walls likewise), so nothing depends on the number of threads
+//! (`tests/cpu_speed_invariance.rs`).
 
 pub mod density;
 pub mod forces;
@@ -49,6 +57,8 @@ pub struct CpuSolver {
     wall_pos: Vec<[f64; 3]>,
     wall_id: Vec<u32>,
     wall_cells: CellIndex,
+    /// Per cell, whether walls are in the cells around it.
+    wall_near: Vec<bool>,
     wall_p: Vec<f64>,
     wall_rho: Vec<f64>,
     wall_vel: Vec<[f64; 3]>,
@@ -66,6 +76,7 @@ impl CpuSolver {
         let wall_pos: Vec<[f64; 3]> = wall_perm.iter().map(|&k| res.wall_pos[k as usize]).collect();
         let n = res.fluid_pos.len();
         let nw = wall_pos.len();
+        let wall_near = neighbors::Search::new(&params).occupied_around(&wall_cells);
         let mut s = CpuSolver {
             params,
             t: 0.0,
@@ -88,6 +99,7 @@ impl CpuSolver {
             wall_coords: Coords::new(&wall_pos),
             wall_pos,
             wall_id: wall_perm,
+            wall_near,
             wall_cells,
             wall_p: vec![0.0; nw],
             wall_rho: vec![0.0; nw],
@@ -155,6 +167,7 @@ impl CpuSolver {
             &self.wall_pos,
             &self.wall_coords,
             &self.wall_cells,
+            &self.wall_near,
             &mut self.sigma,
             &mut self.volume,
             &mut self.rho,
@@ -165,6 +178,7 @@ impl CpuSolver {
             prm,
             &self.wall_pos,
             &self.pos,
+            &self.coords,
             &self.vel,
             &self.rho,
             &self.p,
@@ -249,9 +263,6 @@ impl Backend for CpuSolver {
     }
 
     fn frame(&mut self, t: f64, step: u64) -> Result<ParticleFrame> {
-        if std::env::var_os("POWDER_CPU_HASH").is_some() {
-            eprintln!("CPUHASH t={t} {:016x}", self.state_digest()); // TEMP-HASH
-        }
         let n = self.pos.len();
         let mut fr = ParticleFrame {
             t,

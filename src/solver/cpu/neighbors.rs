@@ -6,6 +6,8 @@
 //! The fluid's neighbours are searched once per step, in `density`, and kept in
 //! [`NeighborLists`] for `forces`; every pass visits a particle's neighbours in the same
 //! fixed order (cells z-major, then sorted index), so the sums do not depend on threads.
+//! [`Search::for_each_neighbor`] is that order written plainly; [`Search::find_neighbors`]
+//! gives the same list faster (tests check one against the other).
 
 use crate::model::{Grid, Params};
 
@@ -84,18 +86,6 @@ fn axis_offsets(grid: &Grid, periodic: bool, axis: usize) -> &'static [i32] {
     }
 }
 
-/// Separation x_i - x_j with the minimum-image convention on periodic axes.
-#[inline]
-pub fn separation(params: &Params, len: &[f64; 3], xi: [f64; 3], xj: [f64; 3]) -> [f64; 3] {
-    let mut d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
-    for a in 0..3 {
-        if params.periodic[a] {
-            d[a] -= len[a] * (d[a] / len[a]).round();
-        }
-    }
-    d
-}
-
 /// The constants of the neighbour search, taken from [`Params`] once per pass.
 #[derive(Clone, Copy, Debug)]
 pub struct Search {
@@ -105,6 +95,9 @@ pub struct Search {
     len: [f64; 3],
     /// Kernel support squared, (2h)^2.
     support2: f64,
+    /// Per axis, the [`Image`] of a neighbour cell on the same side of the period's end (0),
+    /// across its low end (1) and across its high end (2).
+    images: [[Image; 3]; 3],
 }
 
 impl Search {
@@ -114,26 +107,34 @@ impl Search {
             periodic: params.periodic,
             len: params.domain_len(),
             support2: (2.0 * params.h) * (2.0 * params.h),
+            images: [0, 1, 2].map(|a| {
+                let l = params.domain_len()[a];
+                match params.periodic[a] {
+                    true => [0.0, l, -l].map(|shift| Image::periodic(shift, l)),
+                    false => [Image::ANY; 3],
+                }
+            }),
         }
     }
 
-    /// [`separation`]: x_i - x_j, minimum image on periodic axes, with the same bits but
-    /// without the division and the libm `round` call where the rounding is known: for
-    /// |d| < 0.49 L, round(d/L) is a signed zero and d - L round(d/L) = d + 0 (only -0
-    /// becomes +0); for 0.51 L < |d| < 1.49 L it is +-1 and the result d - (+-L). (The margins
-    /// cover the rounding of d/L and of 0.49 L etc., a few ulps.)
+    /// Separation x_i - x_j with the minimum-image convention on periodic axes (`separation`
+    /// in `shaders/common.wgsl`): d - L round(d/L) on an axis of period L. Where the
+    /// rounding is known this skips the division and the libm `round` call, with the same
+    /// bits: for |d| < 0.49 L, round(d/L) is a signed zero and d - L round(d/L) = d + 0
+    /// (only -0 becomes +0); for 0.51 L < |d| < 1.49 L it is +-1 and the result d -+ L. (The
+    /// margins cover the rounding of d/L and of 0.49 L etc., a few ulps.)
     #[inline(always)]
     pub fn separation(&self, xi: [f64; 3], xj: [f64; 3]) -> [f64; 3] {
         let mut d = [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]];
-        for a in 0..3 {
-            if self.periodic[a] {
-                let (l, q) = (self.len[a], d[a].abs());
-                d[a] = if q < 0.49 * l {
-                    d[a] + 0.0
+        for (d, (&periodic, &l)) in d.iter_mut().zip(self.periodic.iter().zip(&self.len)) {
+            if periodic {
+                let q = d.abs();
+                *d = if q < 0.49 * l {
+                    *d + 0.0
                 } else if q > 0.51 * l && q < 1.49 * l {
-                    d[a] - l.copysign(d[a])
+                    *d - l.copysign(*d)
                 } else {
-                    d[a] - l * (d[a] / l).round()
+                    *d - l * (*d / l).round()
                 };
             }
         }
@@ -146,28 +147,30 @@ impl Search {
         (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
     }
 
-    /// Calls `f(lo, hi, image)` for the sorted indices of the cells around `xi`, in the
+    /// Calls `f(lo, hi, side)` for the sorted indices of the cells around `xi`, in the
     /// fixed order: cells z-major (offsets -1, 0, 1 on each axis), then sorted index. Cells
-    /// next to each other along x come as one range. `image` tells, per axis, which image
-    /// of the range's cell lies next to `xi` (for [`Search::scan_r2`]).
+    /// next to each other along x come as one range. `side` tells, per axis, whether the
+    /// range's cell is across the period's low (1) or high (2) end from `xi`'s or not (0),
+    /// which picks its [`Image`].
     #[inline(always)]
-    fn for_each_range(&self, cells: &CellIndex, xi: [f64; 3], mut f: impl FnMut(usize, usize, [Image; 3])) {
+    fn for_each_range(&self, cells: &CellIndex, xi: [f64; 3], f: impl FnMut(usize, usize, [u8; 3])) {
         let g = &self.grid;
-        let visit = |axis: usize| -> ([(u32, Image); 3], usize) {
-            let c = g.coord(xi[axis], axis);
-            let mut out = [(0, Image::ANY); 3];
+        self.for_each_range_around(cells, [0, 1, 2].map(|a| g.coord(xi[a], a)), f)
+    }
+
+    /// [`Search::for_each_range`] for the cells around the cell with coordinates `cell`.
+    #[inline(always)]
+    fn for_each_range_around(&self, cells: &CellIndex, cell: [u32; 3], mut f: impl FnMut(usize, usize, [u8; 3])) {
+        let g = &self.grid;
+        let visit = |axis: usize| -> ([(u32, u8); 3], usize) {
+            let c = cell[axis];
+            let mut out = [(0, 0); 3];
             let mut n = 0;
             for &o in axis_offsets(g, self.periodic[axis], axis) {
                 if let Some(v) = neighbor_coord(g, self.periodic[axis], axis, c, o) {
-                    let image = if !self.periodic[axis] {
-                        Image::ANY
-                    } else {
-                        // Across the period's end the cell lies one period away.
-                        let unwrapped = c as i32 + o;
-                        let l = self.len[axis];
-                        Image::periodic(if unwrapped < 0 { l } else if unwrapped >= g.dims[axis] as i32 { -l } else { 0.0 }, l)
-                    };
-                    out[n] = (v, image);
+                    let unwrapped = c as i32 + o;
+                    let side = if unwrapped < 0 { 1 } else if unwrapped >= g.dims[axis] as i32 { 2 } else { 0 };
+                    out[n] = (v, side);
                     n += 1;
                 }
             }
@@ -195,6 +198,23 @@ impl Search {
         }
     }
 
+    /// For each cell (by key), whether any of the cells around it holds a particle of
+    /// `cells`: where not, a search there finds nothing and can be skipped.
+    pub fn occupied_around(&self, cells: &CellIndex) -> Vec<bool> {
+        let d = self.grid.dims;
+        let mut out = Vec::with_capacity(self.grid.cell_count() as usize);
+        for cz in 0..d[2] {
+            for cy in 0..d[1] {
+                for cx in 0..d[0] {
+                    let mut any = false;
+                    self.for_each_range_around(cells, [cx, cy, cz], |lo, hi, _| any |= lo < hi);
+                    out.push(any);
+                }
+            }
+        }
+        out
+    }
+
     /// Calls `f(j, x_ij, r)` for every particle j of `pos` (sorted, with `cells`) within the
     /// kernel support of `xi`, in a fixed order: cells z-major, then sorted index.
     #[inline(always)]
@@ -217,13 +237,13 @@ impl Search {
     /// those with r^2 < (2h)^2, without a branch, so the ~15 % hits among the candidates
     /// of the 27 cells cost no mispredictions.
     ///
-    /// On x86-64 CPUs with AVX-512 this is compiled a second time for AVX-512 (eight
-    /// candidates at a time, [`select_avx512`]) and that copy is used. Same IEEE operations,
-    /// same bits: Rust never fuses a * b + c or reorders floating-point arithmetic.
+    /// On x86-64 CPUs with AVX-512, [`scan_select_avx512`] does both in one loop, eight
+    /// candidates at a time. Same IEEE operations, same bits: Rust never fuses a * b + c or
+    /// reorders floating-point arithmetic.
     pub fn find_neighbors(&self, cells: &CellIndex, pos: &[[f64; 3]], coords: &Coords, xi: [f64; 3], pairs: &mut Pairs) {
         #[cfg(target_arch = "x86_64")]
         if has_avx512() {
-            #[target_feature(enable = "avx512f,avx512vl")]
+            #[target_feature(enable = "avx512f,avx512vl,popcnt")]
             fn avx512(s: &Search, cells: &CellIndex, pos: &[[f64; 3]], coords: &Coords, xi: [f64; 3], pairs: &mut Pairs) {
                 s.find_neighbors_impl::<true>(cells, pos, coords, xi, pairs)
             }
@@ -233,31 +253,37 @@ impl Search {
         self.find_neighbors_impl::<false>(cells, pos, coords, xi, pairs)
     }
 
-    /// [`Search::find_neighbors`]; `AVX512`: selects with [`select_avx512`], only to be set
+    /// [`Search::find_neighbors`]; `AVX512`: with [`scan_select_avx512`], only to be set
     /// where the CPU has AVX-512F and VL.
     #[inline(always)]
     fn find_neighbors_impl<const AVX512: bool>(&self, cells: &CellIndex, pos: &[[f64; 3]], coords: &Coords, xi: [f64; 3], pairs: &mut Pairs) {
         let search = *self; // locals, so the loops keep them in registers
         let begin = pairs.len();
         let mut n = begin;
-        self.for_each_range(cells, xi, |lo, hi, image| {
-            // r^2 into rs, then compacted in place.
-            let (js, rs) = pairs.room(n, hi - lo);
-            if !search.scan_r2(xi, coords, lo, image, rs) {
-                for (k, r2) in rs.iter_mut().enumerate() {
-                    let d = search.separation(xi, pos[lo + k]);
-                    *r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                }
+        self.for_each_range(cells, xi, |lo, hi, side| {
+            if lo == hi {
+                return;
             }
+            // Room for all candidates (and 8 more for the vector stores); the neighbours
+            // are kept at the front.
+            let (js, rs) = pairs.room(n, hi - lo + 8);
             n += if AVX512 {
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: AVX512 is only set where the CPU has AVX-512F and VL.
                 unsafe {
-                    select_avx512(rs, js, lo, search.support2)
+                    scan_select_avx512(&search, xi, pos, coords, lo..hi, side, js, rs)
                 }
                 #[cfg(not(target_arch = "x86_64"))]
                 unreachable!()
             } else {
+                // r^2 into rs, then compacted in place.
+                let rs = &mut rs[..hi - lo];
+                if !search.scan_r2(xi, coords, lo, side, rs) {
+                    for (k, r2) in rs.iter_mut().enumerate() {
+                        let d = search.separation(xi, pos[lo + k]);
+                        *r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                    }
+                }
                 select(rs, js, lo, search.support2)
             };
         });
@@ -267,12 +293,13 @@ impl Search {
         pairs.close(n);
     }
 
-    /// r^2 = |x_i - x_j|^2 for j = lo, lo + 1, .. into `out`, taking on each axis the image
-    /// `image` says (d + shift). Returns whether that was the minimum image of
+    /// r^2 = |x_i - x_j|^2 for j = lo, lo + 1, .. into `out`, taking on each axis the
+    /// image of the cell's `side` (d + shift). Returns whether that was the minimum image of
     /// [`Search::separation`] for every j (see [`Image`]); if not, the caller recomputes.
     /// No branches, so the compiler vectorises the loop.
     #[inline(always)]
-    fn scan_r2(&self, xi: [f64; 3], coords: &Coords, lo: usize, image: [Image; 3], out: &mut [f64]) -> bool {
+    fn scan_r2(&self, xi: [f64; 3], coords: &Coords, lo: usize, side: [u8; 3], out: &mut [f64]) -> bool {
+        let image = [0, 1, 2].map(|a| &self.images[a][side[a] as usize]);
         let n = out.len();
         let (x, y, z) = (&coords.x[lo..lo + n], &coords.y[lo..lo + n], &coords.z[lo..lo + n]);
         let mut all_inside = true;
@@ -304,38 +331,74 @@ fn select(rs: &mut [f64], js: &mut [u32], lo: usize, support2: f64) -> usize {
     m
 }
 
-/// [`select`] with AVX-512 compress-stores, eight candidates at a time; the same result.
+/// [`Search::scan_r2`] and [`select`] fused, with AVX-512, eight candidates at a time:
+/// for the candidates `range`, writes the neighbours' indices and r^2 to the front of `js`
+/// and `rs` (which have 8 entries to spare) and returns how many. A block of eight with a
+/// candidate outside the image of `side` takes the exact r^2 of [`Search::separation`]
+/// instead.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl")]
-fn select_avx512(rs: &mut [f64], js: &mut [u32], lo: usize, support2: f64) -> usize {
+#[target_feature(enable = "avx512f,avx512vl,popcnt")]
+#[allow(clippy::too_many_arguments)]
+fn scan_select_avx512(
+    search: &Search,
+    xi: [f64; 3],
+    pos: &[[f64; 3]],
+    coords: &Coords,
+    range: std::ops::Range<usize>,
+    side: [u8; 3],
+    js: &mut [u32],
+    rs: &mut [f64],
+) -> usize {
     use std::arch::x86_64::*;
-    let n = rs.len();
-    assert!(js.len() >= n && lo + n <= i32::MAX as usize);
-    let limit = _mm512_set1_pd(support2);
+    let (lo, n) = (range.start, range.len());
+    let xyz = [&coords.x[range.clone()], &coords.y[range.clone()], &coords.z[range]];
+    assert!(js.len() >= n + 8 && rs.len() >= n + 8 && lo + n <= i32::MAX as usize);
+    let limit = _mm512_set1_pd(search.support2);
     let mut index = _mm256_add_epi32(_mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), _mm256_set1_epi32(lo as i32));
     let mut m = 0;
     for k in (0..n).step_by(8) {
         let lanes: __mmask8 = if n - k >= 8 { 0xff } else { (1u8 << (n - k)) - 1 };
-        // SAFETY: the load reads rs[k..k + 8] where `lanes` is set, all < n; the stores
-        // write popcount(hit) <= lanes entries at m <= k, so below k + lanes <= n (and
-        // after what was read: the r^2 at k.. are in `r2` already).
-        unsafe {
-            let r2 = _mm512_maskz_loadu_pd(lanes, rs.as_ptr().add(k));
-            let hit = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(lanes, r2, limit); // r2 < support2, false for NaN
-            _mm512_mask_compressstoreu_pd(rs.as_mut_ptr().add(m), hit, r2);
-            _mm256_mask_compressstoreu_epi32(js.as_mut_ptr().add(m) as *mut i32, hit, index);
-            m += hit.count_ones() as usize;
+        let mut inside = lanes;
+        let mut r2 = _mm512_setzero_pd();
+        for a in 0..3 {
+            let image = &search.images[a][side[a] as usize];
+            // SAFETY: reads xyz[a][k..k + 8] only where `lanes` is set, all < n.
+            let xj = unsafe { _mm512_maskz_loadu_pd(lanes, xyz[a].as_ptr().add(k)) };
+            let d = _mm512_sub_pd(_mm512_set1_pd(xi[a]), xj);
+            inside = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(inside, _mm512_set1_pd(image.lo), d);
+            inside = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(inside, d, _mm512_set1_pd(image.hi));
+            let t = _mm512_add_pd(d, _mm512_set1_pd(image.shift));
+            let t2 = _mm512_mul_pd(t, t);
+            r2 = if a == 0 { t2 } else { _mm512_add_pd(r2, t2) }; // (t0^2 + t1^2) + t2^2
         }
+        if inside != lanes {
+            let mut exact = [0.0; 8];
+            for (l, e) in exact.iter_mut().enumerate().take(n - k) {
+                let d = search.separation(xi, pos[lo + k + l]);
+                *e = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            }
+            // SAFETY: reads the 8 entries of `exact`.
+            r2 = unsafe { _mm512_loadu_pd(exact.as_ptr()) };
+        }
+        let hit = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(lanes, r2, limit); // r2 < support2, false for NaN
+        // SAFETY: writes 8 entries at m <= k < n, below n + 8 <= the lengths.
+        unsafe {
+            _mm512_storeu_pd(rs.as_mut_ptr().add(m), _mm512_maskz_compress_pd(hit, r2));
+            _mm256_storeu_si256(js.as_mut_ptr().add(m) as *mut __m256i, _mm256_maskz_compress_epi32(hit, index));
+        }
+        m += hit.count_ones() as usize;
         index = _mm256_add_epi32(index, _mm256_set1_epi32(8));
     }
     m
 }
 
-/// Whether the CPU has AVX-512F and VL (checked once, then cached by std).
+/// Whether the CPU has AVX-512F and VL (and POPCNT, which all such CPUs have); std checks
+/// once and caches the answer.
 #[cfg(target_arch = "x86_64")]
 #[inline]
-fn has_avx512() -> bool {
-    std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl")
+pub fn has_avx512() -> bool {
+    use std::arch::is_x86_feature_detected as has;
+    has!("avx512f") && has!("avx512vl") && has!("popcnt")
 }
 
 /// Which image of a neighbour cell is next to a particle, along one axis: for
@@ -344,7 +407,7 @@ fn has_avx512() -> bool {
 /// period's end, (-L, 0.51 L, 1.49 L) or (L, -1.49 L, -0.51 L) for one across it; there
 /// d + 0 has the square of the exact d + 0.0, and d -+ L is exactly d - copysign(L, d).
 /// On other axes d itself, always.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug)]
 struct Image {
     shift: f64,
     lo: f64,
@@ -467,6 +530,11 @@ impl Pairs {
         self.end.push(end as u32);
     }
 
+    /// Adds a particle without neighbours.
+    pub fn close_empty(&mut self) {
+        self.close(self.len());
+    }
+
     /// The entries of the k-th particle.
     #[inline]
     pub fn range(&self, k: usize) -> std::ops::Range<usize> {
@@ -506,7 +574,8 @@ mod tests {
         let full = |d: f64, l: f64| d - l * (d / l).round();
         for l in [0.02, 1.0, 0.285_75, 3.0e-3, 7.7, 0.1 + 0.2] {
             let grid = Grid { origin: [0.0; 3], cell: [l; 3], dims: [1; 3] };
-            let search = Search { grid, periodic: [true, false, true], len: [l; 3], support2: 1.0 };
+            let images = [[Image::ANY; 3]; 3];
+            let search = Search { grid, periodic: [true, false, true], len: [l; 3], support2: 1.0, images };
             let mut ds = vec![0.0, -0.0];
             for f in [0.25, 0.49, 0.5, 0.51, 1.0, 1.49, 1.5, 2.0, 2.5] {
                 let mut x = f * l;
@@ -553,9 +622,10 @@ mod tests {
             let origin = [0, 1, 2].map(|a| if periodic[a] { 0.0 } else { -0.05 });
             let len = [0, 1, 2].map(|a| if periodic[a] { cell[a] * dims[a] as f64 } else { 0.6 });
             let grid = Grid { origin, cell, dims };
-            let search = Search { grid, periodic, len, support2: support * support };
+            let images = [0, 1, 2].map(|a| if periodic[a] { [0.0, len[a], -len[a]].map(|s| Image::periodic(s, len[a])) } else { [Image::ANY; 3] });
+            let search = Search { grid, periodic, len, support2: support * support, images };
             // A jittered lattice, some particles outside the grid on walled axes.
-            let mut u = 0.318_309_886_f64;
+            let mut u = 0.412_345_678_f64;
             let mut next = || {
                 u = (u * 997.0 + 0.123_456_7).fract();
                 u
@@ -571,6 +641,13 @@ mod tests {
             let coords = Coords::new(&pos);
             let (mut fast, mut generic) = (Pairs::default(), Pairs::default());
             let (mut claimed, mut ranges) = (0, 0);
+            // Half the particles searched for among the other half, for `occupied_around`.
+            let others: Vec<[f64; 3]> = pos.iter().copied().filter(|x| x[0] < 0.2).collect();
+            let other_keys: Vec<u32> = others.iter().map(|&x| grid.key(x)).collect();
+            let (mut other_perm, mut other_cells) = (Vec::new(), CellIndex::default());
+            sort_by_cell(&other_keys, grid.cell_count() as usize, &mut other_perm, &mut other_cells);
+            let others: Vec<[f64; 3]> = other_perm.iter().map(|&k| others[k as usize]).collect();
+            let near = search.occupied_around(&other_cells);
             for (i, &xi) in pos.iter().enumerate() {
                 let mut want = Vec::new();
                 search.for_each_neighbor(&cells, &pos, xi, |j, _, r| want.push((j as u32, r.to_bits())));
@@ -580,14 +657,17 @@ mod tests {
                     let got: Vec<(u32, u64)> = got.range(i).map(|n| (got.j[n], got.r[n].to_bits())).collect();
                     assert_eq!(got, want, "particle {i} at {xi:?}, periodic {periodic:?}");
                 }
+                if !near[grid.key(xi) as usize] {
+                    search.for_each_neighbor(&other_cells, &others, xi, |j, _, _| panic!("{xi:?} has neighbour {j}"));
+                }
                 // Where the scan claims the image, it has the exact r^2 of every candidate.
-                search.for_each_range(&cells, xi, |lo, hi, image| {
+                search.for_each_range(&cells, xi, |lo, hi, side| {
                     let mut r2 = vec![0.0; hi - lo];
-                    if search.scan_r2(xi, &coords, lo, image, &mut r2) {
+                    if search.scan_r2(xi, &coords, lo, side, &mut r2) {
                         for (k, &r2) in r2.iter().enumerate() {
                             let d = search.separation(xi, pos[lo + k]);
                             let exact: f64 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                            assert_eq!(r2.to_bits(), exact.to_bits(), "{xi:?} {:?} {image:?}", pos[lo + k]);
+                            assert_eq!(r2.to_bits(), exact.to_bits(), "{xi:?} {:?} {side:?}", pos[lo + k]);
                         }
                         claimed += 1;
                     }
@@ -599,33 +679,4 @@ mod tests {
             }
         }
     }
-
-
-    /// The AVX-512 selection keeps what the scalar one keeps, for every tail length, with
-    /// NaN and boundary values.
-    #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn select_avx512_matches_select() {
-        if !has_avx512() {
-            return;
-        }
-        let mut u = 0.271_828_f64;
-        for len in 0..40 {
-            let r2: Vec<f64> = (0..len)
-                .map(|k| {
-                    u = (u * 613.0 + 0.31).fract();
-                    [f64::NAN, 1.0, f64::from_bits(1.0f64.to_bits() - 1), u * 2.0][k % 4]
-                })
-                .collect();
-            let (mut ra, mut ja) = (r2.clone(), vec![0; len]);
-            let (mut rb, mut jb) = (r2.clone(), vec![0; len]);
-            let ma = select(&mut ra, &mut ja, 1000, 1.0);
-            // SAFETY: checked above.
-            let mb = unsafe { select_avx512(&mut rb, &mut jb, 1000, 1.0) };
-            assert_eq!(ma, mb, "length {len}");
-            assert_eq!(ja[..ma], jb[..mb]);
-            assert_eq!(ra[..ma].iter().map(|x| x.to_bits()).collect::<Vec<_>>(), rb[..mb].iter().map(|x| x.to_bits()).collect::<Vec<_>>());
-        }
-    }
-
 }

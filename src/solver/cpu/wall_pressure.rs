@@ -4,7 +4,7 @@
 //! rho_w from the inverse Tait law, and the ghost velocity v_w = -(sum_f v_f W_wf)/sum_f W_wf
 //! that makes the wall no-slip in the viscous term.
 
-use super::neighbors::{CellIndex, Search};
+use super::neighbors::{CHUNK, CellIndex, Coords, Pairs, Search};
 use crate::model::Params;
 use rayon::prelude::*;
 
@@ -13,6 +13,7 @@ pub fn wall_pressure(
     params: &Params,
     wall_pos: &[[f64; 3]],
     pos: &[[f64; 3]],
+    coords: &Coords,
     vel: &[[f64; 3]],
     rho: &[f64],
     p: &[f64],
@@ -25,29 +26,38 @@ pub fn wall_pressure(
     let tait = params.tait();
     let g = params.gravity;
     let search = Search::new(params);
-    (wall_p, wall_rho, wall_vel).into_par_iter().enumerate().for_each(|(w, (pw, rw, vw))| {
-        let (mut sw, mut spw, mut srw, mut sv) = (0.0, 0.0, [0.0; 3], [0.0; 3]);
-        search.for_each_neighbor(fluid_cells, pos, wall_pos[w], |f, d, r| {
-            let wk = kernel.w(r);
-            sw += wk;
-            spw += p[f] * wk;
-            for a in 0..3 {
-                srw[a] += rho[f] * d[a] * wk;
-                sv[a] += vel[f][a] * wk;
+    let chunks = (wall_p.par_chunks_mut(CHUNK), wall_rho.par_chunks_mut(CHUNK), wall_vel.par_chunks_mut(CHUNK));
+    chunks.into_par_iter().enumerate().for_each(|(c, (wall_p, wall_rho, wall_vel))| {
+        let mut pairs = Pairs::default();
+        for (k, (pw, (rw, vw))) in wall_p.iter_mut().zip(wall_rho.iter_mut().zip(wall_vel)).enumerate() {
+            let xw = wall_pos[c * CHUNK + k];
+            pairs.clear();
+            search.find_neighbors(fluid_cells, pos, coords, xw, &mut pairs);
+            let (mut sw, mut spw, mut srw, mut sv) = (0.0, 0.0, [0.0; 3], [0.0; 3]);
+            for n in pairs.range(0) {
+                let (f, r) = (pairs.j[n] as usize, pairs.r[n]);
+                let d = search.separation(xw, pos[f]);
+                let wk = kernel.w(r);
+                sw += wk;
+                spw += p[f] * wk;
+                for a in 0..3 {
+                    srw[a] += rho[f] * d[a] * wk;
+                    sv[a] += vel[f][a] * wk;
+                }
             }
-        });
-        if sw > 0.0 {
-            let mut pr = (spw + g[0] * srw[0] + g[1] * srw[1] + g[2] * srw[2]) / sw;
-            if params.clamp_negative_pressure {
-                pr = pr.max(0.0);
+            if sw > 0.0 {
+                let mut pr = (spw + g[0] * srw[0] + g[1] * srw[1] + g[2] * srw[2]) / sw;
+                if params.clamp_negative_pressure {
+                    pr = pr.max(0.0);
+                }
+                *pw = pr;
+                *rw = tait.density(pr);
+                *vw = sv.map(|c| -c / sw);
+            } else {
+                *pw = 0.0;
+                *rw = params.rho0;
+                *vw = [0.0; 3];
             }
-            *pw = pr;
-            *rw = tait.density(pr);
-            *vw = sv.map(|c| -c / sw);
-        } else {
-            *pw = 0.0;
-            *rw = params.rho0;
-            *vw = [0.0; 3];
         }
     });
 }
