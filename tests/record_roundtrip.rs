@@ -55,6 +55,7 @@ fn frame(n: usize, step: u64, t: f64) -> ParticleFrame {
         velocity: (0..n).map(|i| [0.1, 0.0, -(s + i as f32 * 1e-4)]).collect(),
         density: (0..n).map(|i| 1000.0 + 0.01 * i as f32 + s).collect(),
         pressure: (0..n).map(|i| 98.1 * (i % 8) as f32).collect(),
+        phi: (0..n).map(|i| (i % 3) as f32 * 0.5).collect(),
         phase: (0..n).map(|i| (i % 2) as u8).collect(),
     }
 }

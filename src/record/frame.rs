@@ -1,4 +1,4 @@
-//! The binary particle frame, layout v1: what one `/particles` (or `/boundary`) message holds.
+//! The binary particle frame, layout v2: what one `/particles` (or `/boundary`) message holds.
 //!
 //! The layout is documented machine-readably in `schemas/particle_frame.json`, and that same
 //! JSON is stored as the MCAP schema record of the frame channels, so a reader in any language
@@ -10,15 +10,16 @@
 //! | offset | size | field                                      |
 //! |--------|------|--------------------------------------------|
 //! | 0      | 4    | magic `PWPF`                               |
-//! | 4      | 4    | version (u32) = 1                          |
+//! | 4      | 4    | version (u32) = 2                          |
 //! | 8      | 4    | count n (u32)                              |
 //! | 12     | 4    | reserved (u32) = 0, keeps `t` 8-aligned    |
 //! | 16     | 8    | t (f64) simulation time [s]                |
 //! | 24     | 8    | step (u64)                                 |
 //! | 32     | ...  | planar arrays, each exactly n elements     |
 //!
-//! Arrays, in order: id u32, x y z f32, vx vy vz f32, density f32, pressure f32, phase u8;
-//! total size `32 + 37 n` bytes. Every 4-byte array is byte-plane shuffled: the n first
+//! Arrays, in order: id u32, x y z f32, vx vy vz f32, density f32, pressure f32, phi f32,
+//! phase u8; total size `32 + 41 n` bytes. (Layout v1, still read, had no phi: `32 + 37 n`;
+//! its frames decode with phi = 1, the single-phase value.) Every 4-byte array is byte-plane shuffled: the n first
 //! (least significant) bytes of all elements, then the n second bytes, and so on. Neighbouring
 //! particles have similar exponents and high mantissa bytes, so the shuffled planes are long
 //! runs of similar bytes, which is what zstd compresses well (DESIGN.md section 7 measured
@@ -30,11 +31,13 @@ use crate::{Error, Result};
 pub const MAGIC: [u8; 4] = *b"PWPF";
 /// Layout version written by this build. A reader refuses other versions instead of
 /// guessing, because a silent misdecode of positions is worse than an error.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 /// Size of the fixed header in bytes.
 pub const HEADER_LEN: usize = 32;
-/// Bytes per particle over all arrays: 9 arrays of 4 bytes plus the 1-byte phase.
-pub const BYTES_PER_PARTICLE: usize = 9 * 4 + 1;
+/// Bytes per particle over all arrays: 10 arrays of 4 bytes plus the 1-byte phase.
+pub const BYTES_PER_PARTICLE: usize = 10 * 4 + 1;
+/// Bytes per particle in layout v1 (no phi).
+const BYTES_PER_PARTICLE_V1: usize = 9 * 4 + 1;
 
 /// Particle state at one time: structure-of-arrays, one entry per particle, all arrays the
 /// same length. Positions in m, velocities in m/s, density in kg/m^3, pressure in Pa.
@@ -56,6 +59,9 @@ pub struct ParticleFrame {
     pub density: Vec<f32>,
     /// Pressure [Pa].
     pub pressure: Vec<f32>,
+    /// Snow volume fraction phi in [0, 1] (1 for a single-phase fluid; boundary frames: the
+    /// value extrapolated from the fluid).
+    pub phi: Vec<f32>,
     /// Phase index, 0-based.
     pub phase: Vec<u8>,
 }
@@ -81,6 +87,7 @@ impl ParticleFrame {
             ("velocity", self.velocity.len()),
             ("density", self.density.len()),
             ("pressure", self.pressure.len()),
+            ("phi", self.phi.len()),
             ("phase", self.phase.len()),
         ];
         for (name, len) in lens {
@@ -126,7 +133,7 @@ fn get_shuffled(planes: &[u8], n: usize, i: usize) -> [u8; 4] {
     ]
 }
 
-/// Encodes a frame in layout v1.
+/// Encodes a frame in layout v2.
 ///
 /// # Panics
 /// If the arrays differ in length or exceed u32 (see [`ParticleFrame::check`], which the log
@@ -154,6 +161,7 @@ pub fn encode(frame: &ParticleFrame) -> Vec<u8> {
     }
     put_shuffled(&mut out, n, |i| frame.density[i].to_le_bytes());
     put_shuffled(&mut out, n, |i| frame.pressure[i].to_le_bytes());
+    put_shuffled(&mut out, n, |i| frame.phi[i].to_le_bytes());
     out.extend_from_slice(&frame.phase);
     debug_assert_eq!(out.len(), HEADER_LEN + BYTES_PER_PARTICLE * n);
     out
@@ -163,7 +171,7 @@ fn bad(msg: impl std::fmt::Display) -> Error {
     Error::Input(format!("particle frame is not valid: {msg}"))
 }
 
-/// Decodes a layout-v1 frame. Every length is checked before any array is touched, so
+/// Decodes a layout-v2 (or v1) frame. Every length is checked before any array is touched, so
 /// garbage input gives an [`Error::Input`], never a panic or a huge allocation.
 pub fn decode(bytes: &[u8]) -> Result<ParticleFrame> {
     if bytes.len() < HEADER_LEN {
@@ -183,16 +191,17 @@ pub fn decode(bytes: &[u8]) -> Result<ParticleFrame> {
         u64::from_le_bytes(b)
     };
     let version = u32_at(4);
-    if version != VERSION {
+    if version != VERSION && version != 1 {
         return Err(bad(format!(
-            "layout version {version}; this powder reads version {VERSION}"
+            "layout version {version}; this powder reads versions 1 and {VERSION}"
         )));
     }
+    let per = if version == 1 { BYTES_PER_PARTICLE_V1 } else { BYTES_PER_PARTICLE };
     let n = u32_at(8) as usize;
     let t = f64::from_bits(u64_at(16));
     let step = u64_at(24);
-    // u64 arithmetic: n <= u32::MAX, so 37 n + 32 cannot overflow.
-    let expected = HEADER_LEN as u64 + BYTES_PER_PARTICLE as u64 * n as u64;
+    // u64 arithmetic: n <= u32::MAX, so 41 n + 32 cannot overflow.
+    let expected = HEADER_LEN as u64 + per as u64 * n as u64;
     if bytes.len() as u64 != expected {
         return Err(bad(format!(
             "{} bytes, but a frame of {n} particles has {expected}",
@@ -216,7 +225,8 @@ pub fn decode(bytes: &[u8]) -> Result<ParticleFrame> {
     let (vx, vy, vz) = (f32s(4), f32s(5), f32s(6));
     let density = f32s(7);
     let pressure = f32s(8);
-    let phase = body[4 * n * 9..].to_vec();
+    let (phi, phase_at) = if version == 1 { (vec![1.0; n], 9) } else { (f32s(9), 10) };
+    let phase = body[4 * n * phase_at..].to_vec();
     let position = (0..n).map(|i| [x[i], y[i], z[i]]).collect();
     let velocity = (0..n).map(|i| [vx[i], vy[i], vz[i]]).collect();
     Ok(ParticleFrame {
@@ -227,6 +237,7 @@ pub fn decode(bytes: &[u8]) -> Result<ParticleFrame> {
         velocity,
         density,
         pressure,
+        phi,
         phase,
     })
 }
@@ -248,6 +259,7 @@ mod tests {
                 .collect(),
             density: (0..n).map(|i| 1000.0 + i as f32).collect(),
             pressure: (0..n).map(|i| -3.0 * i as f32).collect(),
+            phi: (0..n).map(|i| (i % 5) as f32 / 4.0).collect(),
             phase: (0..n).map(|i| (i % 2) as u8).collect(),
         }
     }
@@ -260,6 +272,20 @@ mod tests {
             assert_eq!(b.len(), HEADER_LEN + BYTES_PER_PARTICLE * n);
             assert_eq!(decode(&b).unwrap(), f);
         }
+    }
+
+    #[test]
+    fn reads_layout_v1_without_phi() {
+        let f = sample(6);
+        let mut b = encode(&f);
+        // A v1 frame is the v2 frame without the phi planes.
+        let n = f.len();
+        let phi_at = HEADER_LEN + 9 * 4 * n;
+        b.drain(phi_at..phi_at + 4 * n);
+        b[4] = 1;
+        let g = decode(&b).unwrap();
+        assert_eq!(g.phi, vec![1.0; n]);
+        assert_eq!((g.position, g.pressure, g.phase), (f.position, f.pressure, f.phase));
     }
 
     #[test]
@@ -282,9 +308,9 @@ mod tests {
         let mut huge = good.clone();
         huge[8..12].copy_from_slice(&u32::MAX.to_le_bytes());
         assert!(decode(&huge).is_err());
-        let mut v2 = good;
-        v2[4] = 2;
-        assert!(decode(&v2).is_err());
+        let mut v3 = good;
+        v3[4] = 3;
+        assert!(decode(&v3).is_err());
     }
 
     #[test]
@@ -303,7 +329,7 @@ mod tests {
         assert_eq!(
             names,
             [
-                "id", "x", "y", "z", "vx", "vy", "vz", "density", "pressure", "phase"
+                "id", "x", "y", "z", "vx", "vy", "vz", "density", "pressure", "phi", "phase"
             ]
         );
         let per: u64 = v["arrays"]["fields"]

@@ -32,9 +32,9 @@ pub const TOPIC_BOUNDARY: &str = "/boundary";
 pub const PARTICLE_SCHEMA_NAME: &str = "powder.ParticleFrame";
 /// Schema encoding of the frame channels: the schema data is the layout document
 /// `schemas/particle_frame.json`, not a JSON Schema, hence a custom name.
-pub const PARTICLE_SCHEMA_ENCODING: &str = "powder.layout.v1+json";
-/// Message encoding of the frame channels (layout version 1).
-pub const PARTICLE_MESSAGE_ENCODING: &str = "powder.particles.v1";
+pub const PARTICLE_SCHEMA_ENCODING: &str = "powder.layout.v2+json";
+/// Message encoding of the frame channels (layout version 2; version 1 is still read).
+pub const PARTICLE_MESSAGE_ENCODING: &str = "powder.particles.v2";
 /// The layout document, also stored as the frame channels' schema record data.
 pub const PARTICLE_LAYOUT_JSON: &str = include_str!("../../schemas/particle_frame.json");
 

@@ -647,7 +647,9 @@ impl LogReader {
 
     fn check_encoding(&self, topic: &str, expected: &str) -> Result<()> {
         for c in self.channels.values().filter(|c| c.topic == topic) {
-            if c.message_encoding != expected {
+            // Frames carry their own layout version; v1 logs (no phi) are still read.
+            let older = expected == PARTICLE_MESSAGE_ENCODING && c.message_encoding == "powder.particles.v1";
+            if c.message_encoding != expected && !older {
                 return Err(Error::Input(format!(
                     "{}: {topic} has message encoding {:?}; this powder reads {expected:?} \
                      (a log from another powder version?)",

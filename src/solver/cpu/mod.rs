@@ -272,6 +272,7 @@ impl Backend for CpuSolver {
             velocity: Vec::with_capacity(n),
             density: Vec::with_capacity(n),
             pressure: Vec::with_capacity(n),
+            phi: vec![1.0; n],
             phase: vec![0; n],
         };
         for &k in &self.order {
@@ -298,6 +299,7 @@ impl Backend for CpuSolver {
             velocity: vec![[0.0; 3]; nw],
             density: by_id.iter().map(|&i| self.wall_rho[i] as f32).collect(),
             pressure: by_id.iter().map(|&i| self.wall_p[i] as f32).collect(),
+            phi: vec![1.0; nw],
             phase: vec![0; nw],
         })
     }

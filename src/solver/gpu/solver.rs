@@ -371,6 +371,7 @@ impl Backend for GpuSolver {
             velocity: slot.iter().map(|&i| [vel[i][0], vel[i][1], vel[i][2]]).collect(),
             density: slot.iter().map(|&i| dens[i][1]).collect(),
             pressure: slot.iter().map(|&i| dens[i][2]).collect(),
+            phi: vec![1.0; n as usize],
             phase: vec![0; n as usize],
         })
     }
@@ -390,6 +391,7 @@ impl Backend for GpuSolver {
             velocity: vec![[0.0; 3]; nw],
             density: slot.iter().map(|&i| state[i][4]).collect(),
             pressure: slot.iter().map(|&i| state[i][3]).collect(),
+            phi: vec![1.0; nw],
             phase: vec![0; nw],
         })
     }
