@@ -123,7 +123,7 @@ fn inspect_json_reports_the_run() {
 fn sigint_finishes_the_log() {
     let dir = tempfile::tempdir().unwrap();
     let scene = repo().join("examples/dam_break.toml");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_powder"))
+    let child = Command::new(env!("CARGO_BIN_EXE_powder"))
         .args(["simulate", scene.to_str().unwrap(), "-o", "int.mcap", "--backend", "cpu", "--quiet"])
         .current_dir(dir.path())
         .stderr(std::process::Stdio::piped())

@@ -438,7 +438,7 @@ mod tests {
     #[test]
     fn g_formats() {
         assert_eq!(g(&json!(0.0)), "0");
-        assert_eq!(g(&json!(3.14159265)), "3.14159");
+        assert_eq!(g(&json!(3.25159265)), "3.25159");
         assert_eq!(g(&json!(1.0e-7)), "1e-7");
         assert_eq!(g(&json!(-2.5e8)), "-2.5e8");
         assert_eq!(g(&json!(0.04)), "0.04");
