@@ -19,6 +19,7 @@ struct Params {
     domain_len: vec4<f32>,
     gravity: vec4<f32>,
     front_dir: vec4<f32>,
+    up: vec4<f32>,        // against gravity along a domain axis (cloud height)
     h: f32,
     kernel_norm: f32,
     mass: f32,
@@ -31,18 +32,31 @@ struct Params {
     alpha: f32,
     cfl: f32,
     max_speed: f32,
-    nu: f32,
+    nu: f32,          // largest kinematic viscosity (viscous step limit)
     wall_thickness: f32,
     clamp_negative: u32,
     support2: f32,
     gravity_ramp: f32,
     pressure_scale: f32, // 1 / gradient lattice factor
-    _pad1: u32,
-    _pad2: u32,
+    // The snow/air mixture (src/model/mixture.rs); two_phase = 0 for a single-phase fluid.
+    two_phase: u32,
+    rho_plus: f32,
+    rho_minus: f32,
+    mu_plus: f32,     // rho+ nu+ / laplacian lattice factor
+    mu_minus: f32,    // rho- nu- / laplacian lattice factor
+    kappa: f32,
+    coupling_coef: f32,
+    loglap_coef: f32,
+    c_max: f32,       // largest sound speed (CFL limit)
+    core_phi: f32,
+    cloud_phi: f32,
+    floor: f32,
+    lap_scale: f32,   // 1 / laplacian lattice factor
+    mix_coef: f32,    // 2 kappa / (V0 f_L)
 }
 
 // Wall particle state written by wall_pressure.wgsl: ghost velocity and pressure in
-// `vel_p`, density in `rho.x`.
+// `vel_p`, density in `rho.x`, the extrapolated phi in `rho.y`.
 struct WallState {
     vel_p: vec4<f32>,
     rho: vec4<f32>,
@@ -82,16 +96,35 @@ fn gravity_at(t: f32) -> vec3<f32> {
     return P.gravity.xyz * (0.5 * (1.0 - cos(3.14159265358979 * s)));
 }
 
-fn tait_pressure(rho: f32) -> f32 {
-    var p = P.eos_b * (pow(rho / P.rho0, P.gamma) - 1.0);
+// Tait pressure of a particle of rest density `rest` (Tait::pressure_at).
+fn tait_pressure_at(rho: f32, rest: f32) -> f32 {
+    var p = P.eos_b * (pow(rho / rest, P.gamma) - 1.0);
     if (P.clamp_negative != 0u) {
         p = max(p, 0.0);
     }
     return p;
 }
 
-fn tait_density(p: f32) -> f32 {
-    return P.rho0 * pow(max(p / P.eos_b + 1.0, 0.0), 1.0 / P.gamma);
+fn tait_density_at(p: f32, rest: f32) -> f32 {
+    return rest * pow(max(p / P.eos_b + 1.0, 0.0), 1.0 / P.gamma);
+}
+
+// The mixture's per-particle material (Params::rest_density, particle_mass, viscosity):
+// phi rides in the w component of the velocity, so the sort moves it for free.
+fn rest_density(phi: f32) -> f32 {
+    if (P.two_phase == 0u) { return P.rho0; }
+    return P.rho_minus + phi * (P.rho_plus - P.rho_minus);
+}
+
+fn particle_mass(phi: f32) -> f32 {
+    if (P.two_phase == 0u) { return P.mass; }
+    return P.volume0 * (P.rho_minus + phi * (P.rho_plus - P.rho_minus));
+}
+
+// Dynamic viscosity over the Laplacian's lattice factor.
+fn particle_mu(phi: f32) -> f32 {
+    if (P.two_phase == 0u) { return P.mu; }
+    return phi * P.mu_plus + (1.0 - phi) * P.mu_minus;
 }
 
 // x_i - x_j with the minimum-image convention on periodic axes.

@@ -1,11 +1,13 @@
 // Number-density summation and Tait pressure (mirrors src/solver/cpu/density.rs):
-// sigma_i = sum_j W_ij over fluid and wall neighbours, rho_i = m sigma_i, V_i = 1/sigma_i.
+// sigma_i = sum_j W_ij over fluid and wall neighbours, rho_i = m_i sigma_i, V_i = 1/sigma_i,
+// p_i from the Tait law at the particle's own rest density rho(phi_i).
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> cells: array<u32>;
 @group(0) @binding(3) var<storage, read> wall_pos: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> wall_cells: array<u32>;
 // (sigma, rho, p, 0)
 @group(0) @binding(5) var<storage, read_write> dens: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> vel: array<vec4<f32>>;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -33,6 +35,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             }
         }
     }
-    let rho = P.mass * sum;
-    dens[i] = vec4<f32>(sum, rho, tait_pressure(rho), 0.0);
+    let phi = vel[i].w;
+    let rho = particle_mass(phi) * sum;
+    dens[i] = vec4<f32>(sum, rho, tait_pressure_at(rho, rest_density(phi)), 0.0);
 }

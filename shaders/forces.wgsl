@@ -16,6 +16,7 @@ struct Side {
     rho: f32,
     p: f32,
     u: vec3<f32>, // velocity
+    mu: f32,    // dynamic viscosity / laplacian lattice factor
 }
 
 // Contribution of one pair to m_i a_i (mirrors pair_force).
@@ -27,7 +28,7 @@ fn pair_force(dw: f32, d: vec3<f32>, r: f32, a: Side, b: Side, viscous: bool) ->
     if (viscous) {
         let v = a.u - b.u;
         let denom = r * r + 0.01 * P.h * P.h;
-        f += a.v * b.v * 2.0 * P.mu * (r * dw) / denom * v;
+        f += a.v * b.v * (a.mu + b.mu) * (r * dw) / denom * v;
         let vx = dot(v, d);
         if (P.alpha > 0.0 && vx < 0.0) {
             let mu_ij = P.h * vx / denom;
@@ -44,7 +45,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if (i >= P.n_fluid) { return; }
     let xi = pos[i].xyz;
     let di = dens[i];
-    let me = Side(1.0 / di.x, di.y, di.z, vel[i].xyz);
+    let vi = vel[i];
+    let me = Side(1.0 / di.x, di.y, di.z, vi.xyz, particle_mu(vi.w));
     let wall_viscous = P.no_slip != 0u;
     let ci = cell_coord(xi);
     var f = vec3<f32>(0.0);
@@ -60,7 +62,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     if (r2 < P.support2) {
                         let r = sqrt(r2);
                         let dj = dens[j];
-                        f += pair_force(kernel_dw(r), d, r, me, Side(1.0 / dj.x, dj.y, dj.z, vel[j].xyz), true);
+                        let vj = vel[j];
+                        f += pair_force(kernel_dw(r), d, r, me, Side(1.0 / dj.x, dj.y, dj.z, vj.xyz, particle_mu(vj.w)), true);
                     }
                 }
                 for (var w = wall_cells[2u * cu]; w < wall_cells[2u * cu + 1u]; w++) {
@@ -69,12 +72,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     if (r2 < P.support2) {
                         let r = sqrt(r2);
                         let s = wall[w];
-                        f += pair_force(kernel_dw(r), d, r, me, Side(P.volume0, s.rho.x, s.vel_p.w, s.vel_p.xyz), wall_viscous);
+                        f += pair_force(kernel_dw(r), d, r, me, Side(P.volume0, s.rho.x, s.vel_p.w, s.vel_p.xyz, me.mu), wall_viscous);
                     }
                 }
             }
         }
     }
     // Forces act at the end of the step: batch start + time advanced so far.
-    acc[i] = vec4<f32>(f / P.mass + gravity_at(clock.t0 + clock.elapsed), 0.0);
+    // (w: d phi/dt, written by fick_mixing.wgsl when the scene mixes.)
+    acc[i] = vec4<f32>(f / particle_mass(vi.w) + gravity_at(clock.t0 + clock.elapsed), 0.0);
 }

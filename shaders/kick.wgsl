@@ -1,4 +1,5 @@
-// Second half kick (mirrors kick in src/solver/cpu/integrate.rs): v += dt/2 a.
+// Second half kick (mirrors kick and mix in src/solver/cpu/integrate.rs): v += dt/2 a,
+// phi += dt/2 dphi/dt (vel.w, acc.w).
 @group(0) @binding(1) var<storage, read> clock: Clock;
 @group(0) @binding(2) var<storage, read> acc: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> vel: array<vec4<f32>>;
@@ -9,5 +10,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if (i >= P.n_fluid) { return; }
     let dt = clock.dt;
     if (dt <= 0.0) { return; }
-    vel[i] = vec4<f32>(vel[i].xyz + 0.5 * dt * acc[i].xyz, 0.0);
+    let a = acc[i];
+    let v = vel[i];
+    vel[i] = vec4<f32>(v.xyz + 0.5 * dt * a.xyz, v.w + 0.5 * dt * a.w);
 }

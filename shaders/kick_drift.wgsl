@@ -1,5 +1,6 @@
-// First half of kick-drift-kick (mirrors kick_drift in src/solver/cpu/integrate.rs):
-// v += dt/2 a; x += dt v; wrap periodic axes. dt comes from the GPU clock.
+// First half of kick-drift-kick (mirrors kick_drift and mix in src/solver/cpu/integrate.rs):
+// v += dt/2 a; phi += dt/2 dphi/dt (vel.w, acc.w); x += dt v; wrap periodic axes. dt comes
+// from the GPU clock.
 @group(0) @binding(1) var<storage, read> clock: Clock;
 @group(0) @binding(2) var<storage, read> acc: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> pos: array<vec4<f32>>;
@@ -11,13 +12,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if (i >= P.n_fluid) { return; }
     let dt = clock.dt;
     if (dt <= 0.0) { return; }
-    let v = vel[i].xyz + 0.5 * dt * acc[i].xyz;
+    let a = acc[i];
+    let v4 = vel[i];
+    let v = v4.xyz + 0.5 * dt * a.xyz;
     var x = pos[i].xyz + dt * v;
     let lo = P.domain_min.xyz;
     let L = P.domain_len.xyz;
     if (P.periodic.x != 0u) { x.x = lo.x + (x.x - lo.x) - L.x * floor((x.x - lo.x) / L.x); }
     if (P.periodic.y != 0u) { x.y = lo.y + (x.y - lo.y) - L.y * floor((x.y - lo.y) / L.y); }
     if (P.periodic.z != 0u) { x.z = lo.z + (x.z - lo.z) - L.z * floor((x.z - lo.z) / L.z); }
-    vel[i] = vec4<f32>(v, 0.0);
+    vel[i] = vec4<f32>(v, v4.w + 0.5 * dt * a.w);
     pos[i] = vec4<f32>(x, 0.0);
 }

@@ -25,9 +25,10 @@ fn fold(t: u32) {
 }
 
 fn dt_limit(speed: f32, accel: f32) -> f32 {
-    var dt = P.cfl * P.h / (P.c0 + speed);
+    var dt = P.cfl * P.h / (P.c_max + speed);
     if (accel > 0.0) { dt = min(dt, 0.25 * sqrt(P.h / accel)); }
     if (P.nu > 0.0) { dt = min(dt, 0.125 * P.h * P.h / P.nu); }
+    if (P.kappa > 0.0) { dt = min(dt, 0.125 * P.h * P.h / P.kappa); }
     return dt;
 }
 

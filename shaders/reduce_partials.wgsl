@@ -22,23 +22,40 @@ fn main(
     var me = empty();
     if (i < P.n_fluid) {
         let x = pos[i].xyz;
-        let v = vel[i].xyz;
+        let v4 = vel[i];
+        let v = v4.xyz;
+        let phi = v4.w;
         let a = acc[i].xyz;
-        let rho = dens[i].y;
+        let di = dens[i];
+        let rho = di.y;
+        let m = particle_mass(phi);
         let v2 = dot(v, v);
         let speed = sqrt(v2);
-        let compression = max(rho / P.rho0 - 1.0, 0.0);
-        me.mass = P.mass;
-        me.kinetic = 0.5 * P.mass * v2;
-        me.potential = -P.mass * dot(P.gravity.xyz, x);
+        let compression = max(rho / rest_density(phi) - 1.0, 0.0);
+        let front = dot(x, P.front_dir.xyz);
+        me.mass = m;
+        me.kinetic = 0.5 * m * v2;
+        me.potential = -m * dot(P.gravity.xyz, x);
         me.compression_sum = compression;
         me.compression_max = compression;
         me.speed_max = speed;
         me.accel_max = length(a);
-        me.front_max = dot(x, P.front_dir.xyz);
+        me.front_max = front;
+        if (P.two_phase != 0u) {
+            me.phi_sum = phi;
+            me.air_sum = 1.0 - phi;
+            if (phi > 0.05 && phi < 0.95) { me.mixing_volume = 1.0 / di.x; }
+            if (phi >= P.core_phi) { me.core_front = front; }
+            if (phi >= P.cloud_phi) {
+                me.cloud_front = front;
+                me.cloud_top = dot(x, P.up.xyz);
+            }
+            me.phi_min = phi;
+            me.phi_max = phi;
+        }
         let finite = is_finite(x.x) && is_finite(x.y) && is_finite(x.z)
             && is_finite(v.x) && is_finite(v.y) && is_finite(v.z)
-            && is_finite(a.x) && is_finite(a.y) && is_finite(a.z);
+            && is_finite(a.x) && is_finite(a.y) && is_finite(a.z) && is_finite(phi);
         var code = 0u;
         if (!finite) {
             code = 1u;

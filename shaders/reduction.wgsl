@@ -10,6 +10,16 @@ struct Partial {
     speed_max: f32,
     accel_max: f32,
     front_max: f32,
+    // The mixture (zero/empty for one phase): sums of phi and 1 - phi, mixing-zone volume,
+    // core/cloud fronts, cloud top, phi range.
+    phi_sum: f32,
+    air_sum: f32,
+    mixing_volume: f32,
+    core_front: f32,
+    cloud_front: f32,
+    cloud_top: f32,
+    phi_min: f32,
+    phi_max: f32,
     bad_id: u32,
     bad_code: u32,
     _pad0: u32,
@@ -34,6 +44,14 @@ fn combine(a: Partial, b: Partial) -> Partial {
     r.speed_max = max(a.speed_max, b.speed_max);
     r.accel_max = max(a.accel_max, b.accel_max);
     r.front_max = max(a.front_max, b.front_max);
+    r.phi_sum = a.phi_sum + b.phi_sum;
+    r.air_sum = a.air_sum + b.air_sum;
+    r.mixing_volume = a.mixing_volume + b.mixing_volume;
+    r.core_front = max(a.core_front, b.core_front);
+    r.cloud_front = max(a.cloud_front, b.cloud_front);
+    r.cloud_top = max(a.cloud_top, b.cloud_top);
+    r.phi_min = min(a.phi_min, b.phi_min);
+    r.phi_max = max(a.phi_max, b.phi_max);
     if (b.bad_id < a.bad_id) {
         r.bad_id = b.bad_id;
         r.bad_code = b.bad_code;
@@ -47,6 +65,11 @@ fn combine(a: Partial, b: Partial) -> Partial {
 fn empty() -> Partial {
     var e: Partial;
     e.front_max = -3.4028234e38;
+    e.core_front = -3.4028234e38;
+    e.cloud_front = -3.4028234e38;
+    e.cloud_top = -3.4028234e38;
+    e.phi_min = 3.4028234e38;
+    e.phi_max = -3.4028234e38;
     e.bad_id = NONE;
     return e;
 }

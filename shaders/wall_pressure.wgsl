@@ -18,6 +18,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var spw = 0.0;
     var srw = vec3<f32>(0.0);
     var sv = vec3<f32>(0.0);
+    var sphi = 0.0;
     for (var oz = P.off_lo.z; oz <= P.off_hi.z; oz++) {
         for (var oy = P.off_lo.y; oy <= P.off_hi.y; oy++) {
             for (var ox = P.off_lo.x; ox <= P.off_hi.x; ox++) {
@@ -33,7 +34,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                         sw += wk;
                         spw += df.z * wk;
                         srw += df.y * d * wk;
-                        sv += vel[f].xyz * wk;
+                        let vf = vel[f];
+                        sv += vf.xyz * wk;
+                        sphi += vf.w * wk;
                     }
                 }
             }
@@ -42,10 +45,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if (sw > 0.0) {
         var p = (spw + dot(gravity_at(clock.t0 + clock.elapsed), srw)) / sw;
         if (P.clamp_negative != 0u) { p = max(p, 0.0); }
+        let phi = sphi / sw;
         wall[w].vel_p = vec4<f32>(-sv / sw, p);
-        wall[w].rho = vec4<f32>(tait_density(p), 0.0, 0.0, 0.0);
+        wall[w].rho = vec4<f32>(tait_density_at(p, rest_density(phi)), phi, 0.0, 0.0);
     } else {
         wall[w].vel_p = vec4<f32>(0.0);
-        wall[w].rho = vec4<f32>(P.rho0, 0.0, 0.0, 0.0);
+        wall[w].rho = vec4<f32>(P.rho0, 1.0, 0.0, 0.0);
     }
 }

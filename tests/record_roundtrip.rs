@@ -72,6 +72,7 @@ fn diag(step: u64, t: f64) -> Diagnostics {
         potential_energy: -64.0 * 9.81 * 0.5 * 9.81 * t * t + 10.0,
         max_speed: 9.81 * t,
         front_position: 0.1 + 0.1 * t,
+        ..Default::default()
     }
 }
 

@@ -14,19 +14,22 @@ use crate::record::{ATTACHMENT_RESOLVED_SCENE, LogReader, METADATA_OUTCOME, META
 use crate::solver::Diagnostics;
 use crate::{Error, Result};
 
-/// Column names for the CSV, in struct order: the `required` list of the diagnostics schema,
-/// which a test keeps equal to the fields of [`Diagnostics`].
+/// Column names, in struct order: the `required` list of the diagnostics schema, which a
+/// test keeps equal to the fields of [`Diagnostics`], then the mixture fields
+/// ([`crate::solver::diagnostics::MIXTURE_COLUMNS`]), present only in two-phase logs.
 pub fn diagnostics_columns() -> Vec<String> {
     let schema: Value = serde_json::from_str(crate::record::DIAGNOSTICS_SCHEMA_JSON)
         .expect("schemas/diagnostics.schema.json is valid JSON (checked by tests)");
-    schema["required"]
+    let mut cols: Vec<String> = schema["required"]
         .as_array()
         .map(|a| {
             a.iter()
                 .filter_map(|v| v.as_str().map(String::from))
                 .collect()
         })
-        .unwrap_or_default()
+        .unwrap_or_default();
+    cols.extend(crate::solver::diagnostics::MIXTURE_COLUMNS.iter().map(|c| c.to_string()));
+    cols
 }
 
 /// Where the largest value of one diagnostic occurred.
@@ -356,7 +359,12 @@ fn text(r: &Value) -> String {
 /// Writes every diagnostics sample as CSV, one row each, header = field names.
 pub fn write_csv(path: &Path, diags: &[Diagnostics]) -> Result<()> {
     let err = |e: std::io::Error| Error::Io(format!("cannot write {}: {e}", path.display()));
-    let cols = diagnostics_columns();
+    // Only the columns the log has (no empty mixture columns for a single-phase run).
+    let first = diags.first().and_then(|d| serde_json::to_value(d).ok());
+    let cols: Vec<String> = diagnostics_columns()
+        .into_iter()
+        .filter(|c| first.as_ref().is_none_or(|f| f.get(c).is_some()))
+        .collect();
     let mut out = String::new();
     out.push_str(&cols.join(","));
     out.push('\n');
@@ -421,6 +429,14 @@ mod tests {
             potential_energy: -4.0,
             max_speed: 1.5,
             front_position: 0.25,
+            snow_mass: Some(1.0),
+            air_mass: Some(0.5),
+            mixing_volume: Some(0.1),
+            core_front: Some(0.2),
+            cloud_front: Some(0.3),
+            cloud_height: Some(0.05),
+            phi_min: Some(0.0),
+            phi_max: Some(1.0),
         };
         // serde_json writes struct fields in declaration order.
         let text = serde_json::to_string(&d).unwrap();

@@ -19,12 +19,24 @@ impl Tait {
 
     /// Pressure from density.
     pub fn pressure(&self, rho: f64) -> f64 {
-        let p = self.b * ((rho / self.rho0).powf(self.gamma) - 1.0);
+        self.pressure_at(rho, self.rho0)
+    }
+
+    /// Pressure of a particle of rest density `rest` at density rho, with the common
+    /// stiffness B: B ((rho/rest)^gamma - 1). Two phases at the same compression have the
+    /// same pressure, which keeps it continuous across their interface.
+    pub fn pressure_at(&self, rho: f64, rest: f64) -> f64 {
+        let p = self.b * ((rho / rest).powf(self.gamma) - 1.0);
         if self.clamp { p.max(0.0) } else { p }
     }
 
     /// Density from pressure (the inverse), used for wall particles (Adami et al. 2012).
     pub fn density(&self, p: f64) -> f64 {
-        self.rho0 * (p / self.b + 1.0).max(0.0).powf(1.0 / self.gamma)
+        self.density_at(p, self.rho0)
+    }
+
+    /// The inverse of [`Tait::pressure_at`] for rest density `rest`.
+    pub fn density_at(&self, p: f64, rest: f64) -> f64 {
+        rest * (p / self.b + 1.0).max(0.0).powf(1.0 / self.gamma)
     }
 }

@@ -5,6 +5,8 @@
 
 pub mod eos;
 pub mod kernel;
+pub mod mixture;
 pub mod params;
 
+pub use mixture::MixtureParams;
 pub use params::{Grid, Params};

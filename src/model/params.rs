@@ -1,7 +1,7 @@
 //! Resolved model parameters: everything a solver needs, derived once from the scene.
 
-use super::{eos::Tait, kernel::Kernel};
-use crate::scene::{KernelKind, Slip};
+use super::{eos::Tait, kernel::Kernel, mixture::MixtureParams};
+use crate::scene::{Formulation, KernelKind, Slip};
 use serde::Serialize;
 
 /// A uniform grid for neighbour search: cells at least one kernel support wide, covering
@@ -55,10 +55,25 @@ pub struct Params {
     pub kernel: KernelKind,
     /// Smoothing length [m].
     pub h: f64,
-    /// Rest density [kg/m^3].
+    pub formulation: Formulation,
+    /// The thesis formulation's fixed step [s] (0 in the powder formulation).
+    pub fixed_dt: f64,
+    /// Rest density of a single-phase fluid; for a mixture the largest initial material
+    /// density, which sets the common Tait stiffness B = rho0 c0^2 / gamma [kg/m^3].
     pub rho0: f64,
-    /// Kinematic viscosity [m^2/s].
+    /// Kinematic viscosity of a single-phase fluid [m^2/s].
     pub nu: f64,
+    /// The two-phase model, when the scene has one.
+    pub mixture: Option<MixtureParams>,
+    /// Largest kinematic viscosity of any particle [m^2/s] (the viscous step limit).
+    pub nu_max: f64,
+    /// Largest sound speed of any particle, c0 sqrt(rho0 / lightest rest density) [m/s]:
+    /// the common stiffness makes the light phase's sound speed set the CFL step.
+    pub c_max: f64,
+    /// Unit vector against gravity along a domain axis, and the domain floor's height
+    /// along it [m] (cloud height).
+    pub up: [f64; 3],
+    pub floor: f64,
     /// Artificial viscosity alpha.
     pub alpha: f64,
     /// Artificial sound speed [m/s].
@@ -114,17 +129,53 @@ impl Params {
     }
 
     /// Largest stable time step for the given largest speed and acceleration: the acoustic
-    /// CFL limit (Monaghan 1992), the body-force limit 0.25 sqrt(h/|a|) and the viscous
-    /// diffusion limit 0.125 h^2/nu (Morris et al. 1997).
+    /// CFL limit (Monaghan 1992) at the largest sound speed, the body-force limit
+    /// 0.25 sqrt(h/|a|), the viscous diffusion limit 0.125 h^2/nu (Morris et al. 1997) and
+    /// the same limit for Fick mixing, 0.125 h^2/kappa. Mirrors `dt_limit` in
+    /// `shaders/reduce_finish.wgsl`.
     pub fn dt_limit(&self, max_speed: f64, max_accel: f64) -> f64 {
-        let mut dt = self.cfl * self.h / (self.c0 + max_speed);
+        let mut dt = self.cfl * self.h / (self.c_max + max_speed);
         if max_accel > 0.0 {
             dt = dt.min(0.25 * (self.h / max_accel).sqrt());
         }
-        if self.nu > 0.0 {
-            dt = dt.min(0.125 * self.h * self.h / self.nu);
+        if self.nu_max > 0.0 {
+            dt = dt.min(0.125 * self.h * self.h / self.nu_max);
+        }
+        let kappa = self.kappa();
+        if kappa > 0.0 {
+            dt = dt.min(0.125 * self.h * self.h / kappa);
         }
         dt
+    }
+
+    /// The Fick diffusivity in use (0: no mixing).
+    pub fn kappa(&self) -> f64 {
+        self.mixture.as_ref().map_or(0.0, |m| m.kappa)
+    }
+
+    /// Rest (material) density of a particle with snow fraction phi [kg/m^3].
+    pub fn rest_density(&self, phi: f64) -> f64 {
+        match &self.mixture {
+            Some(m) => m.density(phi),
+            None => self.rho0,
+        }
+    }
+
+    /// Mass of a particle with snow fraction phi: its material density times the rest
+    /// volume [kg].
+    pub fn particle_mass(&self, phi: f64) -> f64 {
+        match &self.mixture {
+            Some(m) => self.volume0 * m.density(phi),
+            None => self.mass,
+        }
+    }
+
+    /// Dynamic viscosity of a particle with snow fraction phi [Pa s].
+    pub fn viscosity(&self, phi: f64) -> f64 {
+        match &self.mixture {
+            Some(m) => m.viscosity(phi),
+            None => self.rho0 * self.nu,
+        }
     }
 
     /// The step to take with `remaining` seconds to the next sample: the remaining time

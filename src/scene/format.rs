@@ -14,8 +14,12 @@ pub struct Scene {
     pub domain: Domain,
     #[serde(default)]
     pub gravity: Gravity,
+    /// The single-phase fluid's material (ignored, and refused, when `mixture` is given).
     #[serde(default)]
     pub material: Material,
+    /// The two-phase snow/air mixture model; absent: a single-phase fluid of `material`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mixture: Option<Mixture>,
     /// Blocks of fluid, filled with particles on the scene lattice.
     pub fluid: Vec<FluidBlock>,
     #[serde(default)]
@@ -102,6 +106,44 @@ impl Default for Material {
     }
 }
 
+/// The single-velocity snow/air mixture of Dutykh, Acary-Robert & Bresch (2011), the seed
+/// thesis's section 3.2: each particle carries the snow volume fraction phi, its material
+/// density is rho = phi rho+ + (1 - phi) rho-, its dynamic viscosity
+/// mu = phi rho+ nu+ + (1 - phi) rho- nu- (= mu0 + nu_bar rho), and rho diffuses by Fick's
+/// law, D rho/Dt = kappa lap(rho). Every term can be switched off, and is then not computed.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Mixture {
+    /// Density of the heavy phase (snow) rho+ [kg/m^3].
+    pub snow_density: f64,
+    /// Kinematic viscosity of the heavy phase nu+ [m^2/s] (an effective, turbulent value for
+    /// a flowing avalanche; the molecular value of air is 1.5e-5).
+    pub snow_viscosity: f64,
+    /// Density of the light phase (air) rho- [kg/m^3]; at most `snow_density`.
+    pub air_density: f64,
+    /// Kinematic viscosity of the light phase nu- [m^2/s].
+    pub air_viscosity: f64,
+    /// Fick diffusivity kappa [m^2/s]. Default 2 nu_bar, nu_bar = (nu+ rho+ - nu- rho-)/(rho+ - rho-),
+    /// as in Dutykh et al. and the seed; required when rho+ = rho- and nu+ != nu- (nu_bar is
+    /// then undefined).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diffusivity: Option<f64>,
+    /// Fick mixing of the density (off: phi is carried unchanged by each particle).
+    #[serde(default = "default_true")]
+    pub mixing: bool,
+    /// The velocity-gradient/density-gradient coupling 2 nu_bar ((grad v)^T grad rho - grad v grad rho)
+    /// of the momentum equation (seed section 3.3.3.3).
+    #[serde(default = "default_true")]
+    pub coupling: bool,
+    /// The pressure correction -4 nu_bar mu0 grad lap(log rho) of the momentum equation.
+    #[serde(default = "default_true")]
+    pub log_laplacian: bool,
+    /// Fill the domain outside the fluid blocks with air (phi = 0) particles, so a cloud has
+    /// air to entrain. Off: the mixture flows into empty space, as in the seed thesis.
+    #[serde(default)]
+    pub ambient_air: bool,
+}
+
 /// An axis-aligned block of fluid [m], with an initial velocity [m/s].
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -110,6 +152,10 @@ pub struct FluidBlock {
     pub max: [f64; 3],
     #[serde(default)]
     pub velocity: [f64; 3],
+    /// Snow volume fraction phi in [0, 1] of a mixture scene (default 1: pure snow). Only
+    /// with a `[mixture]` section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi: Option<f64>,
 }
 
 /// Wall behaviour and extra wall geometry.
@@ -166,10 +212,32 @@ pub enum KernelKind {
     CubicSpline,
 }
 
+/// Which discretisation runs the scene.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Formulation {
+    /// This project's: number-density volumes, Tait with a common stiffness, Wendland C2 (or
+    /// `kernel`), first-derivative Laplacians, Adami walls, adaptive kick-drift-kick.
+    #[default]
+    Powder,
+    /// The seed thesis's own algorithm (its chapter 4), for comparison: Mueller et al. (2003)
+    /// poly6/spiky/viscosity kernels, mass-summation density with its reference-density
+    /// correction, kernel-Laplacian diffusion, a fixed step, semi-implicit Euler and a box
+    /// whose walls stop particles (no-slip on the floor). CPU backend only.
+    Thesis,
+}
+
 /// Numerical choices. Defaults are the robust ones.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Numerics {
+    /// The discretisation (`powder` or the seed's `thesis`).
+    #[serde(default)]
+    pub formulation: Formulation,
+    /// The thesis formulation's fixed time step [s]. Default: the acoustic CFL limit
+    /// cfl h / c at rest, taken once.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_step: Option<f64>,
     #[serde(default)]
     pub kernel: KernelKind,
     /// Smoothing length over particle spacing, h/dx. The kernel support is 2h.
@@ -220,6 +288,8 @@ fn default_true() -> bool {
 impl Default for Numerics {
     fn default() -> Self {
         Numerics {
+            formulation: Formulation::default(),
+            time_step: None,
             kernel: KernelKind::default(),
             smoothing_ratio: default_smoothing_ratio(),
             cfl: default_cfl(),
@@ -247,6 +317,14 @@ pub struct Output {
     /// Direction along which `front_position` is measured.
     #[serde(default = "default_front")]
     pub front_direction: [f64; 3],
+    /// Mixture scenes: particles with phi at least this are the dense core
+    /// (`core_front`). Default: half the largest initial phi.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub core_phi: Option<f64>,
+    /// Mixture scenes: particles with phi at least this (and below `core_phi`) are the
+    /// powder cloud (`cloud_front`, `cloud_height`). Default: 1 % of the largest initial phi.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cloud_phi: Option<f64>,
 }
 
 fn default_front() -> [f64; 3] {

@@ -7,7 +7,7 @@
 //! planes get their own lattice aligned with the plane.
 
 use super::format::*;
-use crate::model::{Grid, Params, kernel::Kernel};
+use crate::model::{Grid, MixtureParams, Params, kernel::Kernel};
 use crate::{Error, Result};
 use serde::Serialize;
 
@@ -32,6 +32,9 @@ pub struct Resolved {
     pub fluid_pos: Vec<[f64; 3]>,
     #[serde(skip)]
     pub fluid_vel: Vec<[f64; 3]>,
+    /// Initial snow volume fraction of each fluid particle (1 for a single-phase fluid).
+    #[serde(skip)]
+    pub fluid_phi: Vec<f64>,
     #[serde(skip)]
     pub wall_pos: Vec<[f64; 3]>,
     pub fluid_particles: usize,
@@ -81,8 +84,11 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
     // Particle spacing. Every axis is then snapped to a whole number of layers (walls and
     // periodic seams sit on the lattice), moving `domain.max` by at most dx/2; dx itself is
     // never changed, so fluid blocks keep the size the scene gives them.
+    // With ambient air the whole domain is fluid, and `particles` counts all of it.
+    let ambient = scene.mixture.as_ref().is_some_and(|m| m.ambient_air);
     let dx = match (scene.resolution.spacing, scene.resolution.particles) {
         (Some(dx), _) => dx,
+        (None, Some(n)) if ambient => ((0..3).map(|a| d.max[a] - d.min[a]).product::<f64>() / n as f64).cbrt(),
         (None, Some(n)) => (fluid_volume(&scene.fluid) / n as f64).cbrt(),
         (None, None) => unreachable!("validated"),
     };
@@ -146,6 +152,8 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
     // Fluid particles: lattice points inside any block and clear of every plane wall.
     let mut fluid_pos = Vec::new();
     let mut fluid_vel = Vec::new();
+    let mut fluid_phi = Vec::new();
+    let block_phi = |b: &FluidBlock| if scene.mixture.is_some() { b.phi.unwrap_or(1.0) } else { 1.0 };
     let lattice = |a: usize, i: i64| d.min[a] + (i as f64 + 0.5) * dx;
     // A block face on the domain's face follows the face when it snaps to the lattice.
     let block_max = |b: &FluidBlock, a: usize| {
@@ -156,7 +164,9 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
             for i in 0..n_axis[0] as i64 {
                 let x = [lattice(0, i), lattice(1, j), lattice(2, k)];
                 let block = scene.fluid.iter().find(|b| (0..3).all(|a| x[a] >= b.min[a] && x[a] < block_max(b, a)));
-                let Some(block) = block else { continue };
+                if block.is_none() && !ambient {
+                    continue;
+                }
                 // Keep fluid centres at least dx/2 above a plane, the clearance they have at
                 // the box walls. Where the plane cuts the lattice at an angle this leaves a
                 // gap of dx/2 on average that the fluid closes by settling onto the plane;
@@ -166,7 +176,17 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
                     continue;
                 }
                 fluid_pos.push(x);
-                fluid_vel.push(block.velocity);
+                match block {
+                    Some(b) => {
+                        fluid_vel.push(b.velocity);
+                        fluid_phi.push(block_phi(b));
+                    }
+                    // Ambient air: at rest, phi = 0.
+                    None => {
+                        fluid_vel.push([0.0; 3]);
+                        fluid_phi.push(0.0);
+                    }
+                }
             }
         }
     }
@@ -210,13 +230,15 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
     let c0 = match num.sound_speed {
         Some(c) => c,
         None => {
+            // The expected speed comes from what moves: the release, not the ambient air.
             let down = if gmag > 0.0 { g.map(|c| c / gmag) } else { [0.0; 3] };
-            let (lo, hi) = fluid_pos.iter().fold((f64::MAX, f64::MIN), |(lo, hi), x| {
-                let z = -dot(*x, down);
+            let moving = || (0..fluid_pos.len()).filter(|&i| !ambient || fluid_phi[i] > 0.0);
+            let (lo, hi) = moving().fold((f64::MAX, f64::MIN), |(lo, hi), i| {
+                let z = -dot(fluid_pos[i], down);
                 (lo.min(z), hi.max(z))
             });
-            let height = if gmag > 0.0 { hi - lo + dx } else { 0.0 };
-            let v0 = fluid_vel.iter().map(|v| norm(*v)).fold(0.0, f64::max);
+            let height = if gmag > 0.0 && hi >= lo { hi - lo + dx } else { 0.0 };
+            let v0 = moving().map(|i| norm(fluid_vel[i])).fold(0.0, f64::max);
             let vmax = (2.0 * gmag * height).sqrt().max(v0);
             if vmax <= 0.0 {
                 return Err(Error::input(
@@ -228,14 +250,37 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
     };
 
     let volume0 = 1.0 / kernel.lattice_sum(dx);
-    let rho0 = scene.material.density;
+    let (phi_lo, phi_hi) = fluid_phi.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let mixture = match &scene.mixture {
+        Some(m) => Some(MixtureParams::new(m, scene.output.core_phi, scene.output.cloud_phi, phi_hi).map_err(Error::input)?),
+        None => None,
+    };
+    // The common Tait stiffness is set by the heaviest particle; the lightest then has the
+    // largest sound speed, c0 sqrt(rho0 / rho_min), which sets the CFL step.
+    let (rho0, rho_min, nu_max) = match &mixture {
+        Some(m) => (m.density(phi_hi), m.density(phi_lo), m.max_kinematic_viscosity(phi_lo, phi_hi)),
+        None => (scene.material.density, scene.material.density, scene.material.viscosity),
+    };
+    let c_max = if rho_min < rho0 { c0 * (rho0 / rho_min).sqrt() } else { c0 };
+    let (up, floor) = up_and_floor(g, &d.min, &dmax);
+    let fixed_dt = match num.formulation {
+        Formulation::Powder => 0.0,
+        Formulation::Thesis => num.time_step.unwrap_or(num.cfl * h / c_max),
+    };
     let max_speed = num.max_speed.unwrap_or(c0);
     let params = Params {
         dx,
         kernel: num.kernel,
         h,
+        formulation: num.formulation,
+        fixed_dt,
         rho0,
         nu: scene.material.viscosity,
+        mixture,
+        nu_max,
+        c_max,
+        up,
+        floor,
         alpha: num.artificial_viscosity,
         c0,
         gamma: num.eos_exponent,
@@ -268,8 +313,24 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
         params,
         fluid_pos,
         fluid_vel,
+        fluid_phi,
         wall_pos,
     })
+}
+
+/// The domain axis most opposed to gravity, as a unit vector (+y without gravity), and the
+/// height of the domain's floor along it.
+fn up_and_floor(g: [f64; 3], dmin: &[f64; 3], dmax: &[f64; 3]) -> ([f64; 3], f64) {
+    let a = (0..3).max_by(|&i, &j| g[i].abs().total_cmp(&g[j].abs()).then(j.cmp(&i))).unwrap_or(1);
+    let a = if g[a] == 0.0 { 1 } else { a };
+    let mut up = [0.0; 3];
+    if g[a] > 0.0 {
+        up[a] = -1.0;
+        (up, -dmax[a])
+    } else {
+        up[a] = 1.0;
+        (up, dmin[a])
+    }
 }
 
 /// Total volume of the fluid blocks (overlaps counted twice; only used to pick dx).

@@ -64,6 +64,17 @@ pub(super) fn validate(s: &Scene) -> Check {
     let m = &s.material;
     range("material.density", m.density, 0.0, 1.0e5, true, "rest density in kg/m^3 (water: 1000)")?;
     range("material.viscosity", m.viscosity, 0.0, 1.0e3, false, "kinematic viscosity in m^2/s (water: 1e-6)")?;
+    if let Some(mx) = &s.mixture {
+        if *m != Material::default() {
+            return Err("material: a [mixture] scene takes its densities and viscosities from [mixture]; remove [material]".into());
+        }
+        mixture(mx)?;
+    }
+    if s.mixture.is_none()
+        && let Some(i) = s.fluid.iter().position(|b| b.phi.is_some())
+    {
+        return Err(format!("fluid[{i}].phi: a volume fraction needs a [mixture] section (snow and air properties); add one or remove phi"));
+    }
 
     if s.fluid.is_empty() {
         return Err("fluid: at least one [[fluid]] block is needed".into());
@@ -72,6 +83,9 @@ pub(super) fn validate(s: &Scene) -> Check {
         vec3(&format!("fluid[{i}].min"), b.min)?;
         vec3(&format!("fluid[{i}].max"), b.max)?;
         vec3(&format!("fluid[{i}].velocity"), b.velocity)?;
+        if let Some(phi) = b.phi {
+            range(&format!("fluid[{i}].phi"), phi, 0.0, 1.0, false, "snow volume fraction: 0 is air, 1 is snow")?;
+        }
         for a in 0..3 {
             if b.max[a] <= b.min[a] {
                 return Err(format!(
@@ -113,6 +127,23 @@ pub(super) fn validate(s: &Scene) -> Check {
     }
 
     let n = &s.numerics;
+    if let Some(dt) = n.time_step {
+        if n.formulation != Formulation::Thesis {
+            return Err("numerics.time_step: a fixed step is only for formulation = \"thesis\"; the powder formulation picks dt from its stability limits".into());
+        }
+        range("numerics.time_step", dt, 0.0, 1.0, true, "fixed step in s")?;
+    }
+    if n.formulation == Formulation::Thesis {
+        if n.kernel != KernelKind::default() {
+            return Err("numerics.kernel: the thesis formulation uses its own Mueller poly6/spiky/viscosity kernels; remove numerics.kernel".into());
+        }
+        if s.mixture.as_ref().is_some_and(|m| m.ambient_air) {
+            return Err("mixture.ambient_air: the thesis formulation has no ambient air (its box holds only the release); remove ambient_air or use formulation = \"powder\"".into());
+        }
+        if !s.walls.plane.is_empty() {
+            return Err("walls.plane: the thesis formulation only knows its box; remove [[walls.plane]] or use formulation = \"powder\"".into());
+        }
+    }
     range("numerics.smoothing_ratio", n.smoothing_ratio, 0.8, 4.0, false, "h/dx; 1.2-2.0 is usual")?;
     range("numerics.cfl", n.cfl, 0.0, 1.0, true, "0.25 is safe for weakly compressible SPH")?;
     if let Some(c) = n.sound_speed {
@@ -131,10 +162,40 @@ pub(super) fn validate(s: &Scene) -> Check {
     if let Some(de) = o.diagnostics_every {
         range("output.diagnostics_every", de, 0.0, o.frame_every, true, "at most output.frame_every")?;
     }
+    if let Some(c) = o.core_phi {
+        range("output.core_phi", c, 0.0, 1.0, true, "phi above which a particle counts as dense core")?;
+    }
+    if let Some(c) = o.cloud_phi {
+        range("output.cloud_phi", c, 0.0, 1.0, true, "phi above which a particle counts as cloud")?;
+        if let Some(core) = o.core_phi
+            && c >= core
+        {
+            return Err(format!("output.cloud_phi = {c} must be below output.core_phi = {core}"));
+        }
+    }
     vec3("output.front_direction", o.front_direction)?;
     let f = o.front_direction;
     if (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt() < 1e-12 {
         return Err("output.front_direction must be a non-zero vector".into());
+    }
+    Ok(())
+}
+
+/// The mixture's phases. Densities and viscosities are physical ranges; the model's own
+/// coefficients (nu_bar, mu0, kappa) are checked where they are derived (`model::mixture`).
+fn mixture(m: &Mixture) -> Check {
+    range("mixture.snow_density", m.snow_density, 0.0, 1.0e5, true, "heavy-phase density in kg/m^3 (snow: 50-500)")?;
+    range("mixture.air_density", m.air_density, 0.0, 1.0e5, true, "light-phase density in kg/m^3 (air: 1.2)")?;
+    if m.air_density > m.snow_density {
+        return Err(format!(
+            "mixture.air_density = {} exceeds mixture.snow_density = {}; the light phase (phi = 0) must be the lighter one",
+            m.air_density, m.snow_density
+        ));
+    }
+    range("mixture.snow_viscosity", m.snow_viscosity, 0.0, 1.0e3, false, "kinematic viscosity in m^2/s")?;
+    range("mixture.air_viscosity", m.air_viscosity, 0.0, 1.0e3, false, "kinematic viscosity in m^2/s (air: 1.5e-5)")?;
+    if let Some(k) = m.diffusivity {
+        range("mixture.diffusivity", k, 0.0, 1.0e3, false, "Fick diffusivity kappa in m^2/s")?;
     }
     Ok(())
 }

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Global quantities of the fluid at one sample time (SI units).
-#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq, Default)]
 #[serde(deny_unknown_fields)]
 pub struct Diagnostics {
     /// Number of completed time steps.
@@ -28,4 +28,32 @@ pub struct Diagnostics {
     pub max_speed: f64,
     /// Largest fluid coordinate along the scene's front direction [m].
     pub front_position: f64,
+    /// Mixture scenes only (absent for a single-phase fluid): snow mass rho+ V0 sum phi [kg].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub snow_mass: Option<f64>,
+    /// Air mass rho- V0 sum (1 - phi) [kg].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub air_mass: Option<f64>,
+    /// Volume of the mixing zone, particles with 0.05 < phi < 0.95 [m^3].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mixing_volume: Option<f64>,
+    /// Front of the dense core (phi >= output.core_phi) along the front direction [m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub core_front: Option<f64>,
+    /// Front of the cloud (phi >= output.cloud_phi) along the front direction [m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cloud_front: Option<f64>,
+    /// Height of the cloud's top above the domain floor, against gravity [m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cloud_height: Option<f64>,
+    /// Smallest and largest phi; outside [0, 1] is an over/undershoot of the mixing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi_min: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi_max: Option<f64>,
 }
+
+/// The mixture fields of [`Diagnostics`], in column order (the schema's
+/// `dependentRequired`: one present means all present).
+pub const MIXTURE_COLUMNS: [&str; 8] =
+    ["snow_mass", "air_mass", "mixing_volume", "core_front", "cloud_front", "cloud_height", "phi_min", "phi_max"];

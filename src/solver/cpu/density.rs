@@ -2,7 +2,8 @@
 //!
 //! sigma_i = sum_j W_ij over fluid and wall neighbours (self included); the particle's
 //! volume is 1/sigma_i and its density m_i sigma_i (Hu & Adams 2006), so pressure stays
-//! continuous across density jumps. Pressure from the Tait equation.
+//! continuous across density jumps. Pressure from the Tait equation with the particle's
+//! own rest density rho(phi_i) and the common stiffness.
 //!
 //! The neighbours found here are kept in `lists` for the force pass, and the volumes
 //! 1/sigma_i in `volume`. `coords` and `wall_coords` are `pos` and `wall_pos` as x, y, z
@@ -24,6 +25,7 @@ pub fn density(
     wall_coords: &Coords,
     wall_cells: &CellIndex,
     wall_near: &[bool],
+    phi: &[f64],
     sigma: &mut [f64],
     volume: &mut [f64],
     rho: &mut [f64],
@@ -42,7 +44,7 @@ pub fn density(
         let out = Out { sigma, volume, rho, p };
         let fluid = (pos, coords, fluid_cells);
         let wall = (wall_pos, wall_coords, wall_cells);
-        let fluid_wall = (fluid, wall, wall_near);
+        let fluid_wall = (fluid, wall, wall_near, phi);
         #[cfg(target_arch = "x86_64")]
         if has_avx512() {
             // SAFETY: the CPU has AVX-512F and VL.
@@ -55,9 +57,9 @@ pub fn density(
 /// A particle set for the search: sorted positions, as x, y, z arrays, and the cell table.
 type Set<'a> = (&'a [[f64; 3]], &'a Coords, &'a CellIndex);
 
-/// The fluid, the walls, and per cell whether walls are around it
-/// ([`Search::occupied_around`]).
-type Sets<'a> = (Set<'a>, Set<'a>, &'a [bool]);
+/// The fluid, the walls, per cell whether walls are around it
+/// ([`Search::occupied_around`]), and the fluid's phi.
+type Sets<'a> = (Set<'a>, Set<'a>, &'a [bool], &'a [f64]);
 
 /// The results for the particles of one chunk.
 struct Out<'a> {
@@ -77,7 +79,7 @@ fn density_chunk_avx512(params: &Params, sets: Sets, first: usize, out: Out, lis
 /// Density of the particles `first..` of one chunk, and their neighbour lists.
 #[inline(always)]
 fn density_chunk(params: &Params, sets: Sets, first: usize, out: Out, list: &mut ListChunk) {
-    let ((pos, coords, cells), (wall_pos, wall_coords, wall_cells), wall_near) = sets;
+    let ((pos, coords, cells), (wall_pos, wall_coords, wall_cells), wall_near, phi) = sets;
     let kernel = params.kernel();
     let tait = params.tait();
     let search = Search::new(params);
@@ -105,9 +107,11 @@ fn density_chunk(params: &Params, sets: Sets, first: usize, out: Out, list: &mut
                 sum += w;
             }
         }
+        // Mass and rest density from the particle's own phi (both rho0 for one phase).
+        let phi_i = phi[first + k];
         out.sigma[k] = sum;
         out.volume[k] = 1.0 / sum;
-        out.rho[k] = params.mass * sum;
-        out.p[k] = tait.pressure(out.rho[k]);
+        out.rho[k] = params.particle_mass(phi_i) * sum;
+        out.p[k] = tait.pressure_at(out.rho[k], params.rest_density(phi_i));
     }
 }

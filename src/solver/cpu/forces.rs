@@ -5,7 +5,8 @@
 //!   f_G the rest-lattice factor that makes the gradient exact for linear fields;
 //! - laminar viscosity, Morris et al. (1997) first-derivative form:
 //!   m_i a_i = sum_j V_i V_j (mu_i + mu_j) (x_ij . grad W)/(r^2 + 0.01 h^2) v_ij / f_L,
-//!   f_L the rest-lattice factor that makes the operator exact for quadratic fields;
+//!   f_L the rest-lattice factor that makes the operator exact for quadratic fields, mu the
+//!   particle's own (mixture) viscosity; a wall takes the viscosity of the fluid particle;
 //! - optional artificial viscosity (Monaghan 1992), alpha c0 h, on approaching pairs;
 //! - gravity.
 //!
@@ -25,6 +26,8 @@ pub struct FluidView<'a> {
     pub volume: &'a [f64],
     pub rho: &'a [f64],
     pub p: &'a [f64],
+    /// Snow volume fraction (mass and viscosity of a mixture particle).
+    pub phi: &'a [f64],
 }
 
 /// Wall state the force pass reads.
@@ -43,8 +46,8 @@ fn pair_force(
     dw: f64,
     d: [f64; 3],
     r: f64,
-    (vi, rho_i, p_i, v_i): (f64, f64, f64, [f64; 3]),
-    (vj, rho_j, p_j, v_j): (f64, f64, f64, [f64; 3]),
+    (vi, rho_i, p_i, v_i, mu_i): (f64, f64, f64, [f64; 3], f64),
+    (vj, rho_j, p_j, v_j, mu_j): (f64, f64, f64, [f64; 3], f64),
     viscous: bool,
 ) -> [f64; 3] {
     if r <= 0.0 {
@@ -58,10 +61,8 @@ fn pair_force(
         let v = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
         let eta2 = 0.01 * params.h * params.h;
         let denom = r * r + eta2;
-        // Laminar: mu = rho0 nu on both sides (one material), with the rest-lattice
-        // normalisation of the Laplacian.
-        let mu = params.rho0 * params.nu / params.laplacian_factor;
-        let lam = vi * vj * 2.0 * mu * (r * dw) / denom;
+        // Laminar, mu already divided by the rest-lattice factor of the Laplacian.
+        let lam = vi * vj * (mu_i + mu_j) * (r * dw) / denom;
         for a in 0..3 {
             f[a] += lam * v[a];
         }
@@ -91,13 +92,15 @@ pub fn forces(params: &Params, fluid: &FluidView, wall: &WallView, lists: &Neigh
         for (k, ai) in acc.iter_mut().enumerate() {
             let i = c * CHUNK + k;
             let xi = fluid.pos[i];
-            let me = (fluid.volume[i], fluid.rho[i], fluid.p[i], fluid.vel[i]);
+            let mu = |k: usize| params.viscosity(fluid.phi[k]) / params.laplacian_factor;
+            let mu_i = mu(i);
+            let me = (fluid.volume[i], fluid.rho[i], fluid.p[i], fluid.vel[i], mu_i);
             let mut f = [0.0; 3];
             let (fl, wl) = (&list.fluid, &list.wall);
             for n in fl.range(k) {
                 let j = fl.j[n] as usize;
                 let d = search.separation(xi, fluid.pos[j]);
-                let other = (fluid.volume[j], fluid.rho[j], fluid.p[j], fluid.vel[j]);
+                let other = (fluid.volume[j], fluid.rho[j], fluid.p[j], fluid.vel[j], mu(j));
                 let fij = pair_force(params, fl.dw[n], d, fl.r[n], me, other, true);
                 for a in 0..3 {
                     f[a] += fij[a];
@@ -106,13 +109,13 @@ pub fn forces(params: &Params, fluid: &FluidView, wall: &WallView, lists: &Neigh
             for n in wl.range(k) {
                 let w = wl.j[n] as usize;
                 let d = search.separation(xi, wall.pos[w]);
-                let other = (v0, wall.rho[w], wall.p[w], wall.vel[w]);
+                let other = (v0, wall.rho[w], wall.p[w], wall.vel[w], mu_i);
                 let fiw = pair_force(params, wl.dw[n], d, wl.r[n], me, other, wall_viscous);
                 for a in 0..3 {
                     f[a] += fiw[a];
                 }
             }
-            let m = params.mass;
+            let m = params.particle_mass(fluid.phi[i]);
             *ai = [0, 1, 2].map(|a| f[a] / m + params.gravity[a]);
         }
     });

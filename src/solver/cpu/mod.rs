@@ -11,8 +11,11 @@
 //! (`tests/cpu_speed_invariance.rs`).
 
 pub mod density;
+pub mod dutykh_coupling;
+pub mod fick_mixing;
 pub mod forces;
 pub mod integrate;
+pub mod log_laplacian;
 pub mod neighbors;
 pub mod reduce;
 pub mod wall_pressure;
@@ -40,6 +43,11 @@ pub struct CpuSolver {
     volume: Vec<f64>,
     rho: Vec<f64>,
     p: Vec<f64>,
+    /// Snow volume fraction, its rate (Fick mixing) and lap(log rho) (the Dutykh pressure
+    /// correction); phi is 1 and the others unused for a single-phase fluid.
+    phi: Vec<f64>,
+    dphi: Vec<f64>,
+    alpha: Vec<f64>,
     cells: CellIndex,
     /// Sorted index of each particle id (for reductions and frames in id order).
     order: Vec<u32>,
@@ -51,6 +59,7 @@ pub struct CpuSolver {
     perm: Vec<u32>,
     gathered: Vec<[f64; 3]>,
     gathered_id: Vec<u32>,
+    gathered_phi: Vec<f64>,
     /// `pos` and `wall_pos` as x, y, z arrays.
     coords: Coords,
     wall_coords: Coords,
@@ -62,6 +71,7 @@ pub struct CpuSolver {
     wall_p: Vec<f64>,
     wall_rho: Vec<f64>,
     wall_vel: Vec<[f64; 3]>,
+    wall_phi: Vec<f64>,
 }
 
 impl CpuSolver {
@@ -88,6 +98,9 @@ impl CpuSolver {
             volume: vec![0.0; n],
             rho: vec![0.0; n],
             p: vec![0.0; n],
+            phi: res.fluid_phi.clone(),
+            dphi: vec![0.0; n],
+            alpha: vec![0.0; n],
             cells: CellIndex::default(),
             order: vec![0; n],
             lists: NeighborLists::default(),
@@ -95,6 +108,7 @@ impl CpuSolver {
             perm: Vec::with_capacity(n),
             gathered: vec![[0.0; 3]; n],
             gathered_id: vec![0; n],
+            gathered_phi: vec![0.0; n],
             coords: Coords::default(),
             wall_coords: Coords::new(&wall_pos),
             wall_pos,
@@ -104,6 +118,7 @@ impl CpuSolver {
             wall_p: vec![0.0; nw],
             wall_rho: vec![0.0; nw],
             wall_vel: vec![[0.0; 3]; nw],
+            wall_phi: vec![1.0; nw],
         };
         s.evaluate();
         s
@@ -127,7 +142,7 @@ impl CpuSolver {
         for &k in &self.order {
             let i = k as usize;
             self.pos[i].into_iter().chain(self.vel[i]).chain(self.acc[i]).for_each(&mut mix);
-            [self.sigma[i], self.rho[i], self.p[i]].into_iter().for_each(&mut mix);
+            [self.sigma[i], self.rho[i], self.p[i], self.phi[i]].into_iter().for_each(&mut mix);
         }
         let mut by_id = vec![0; self.wall_id.len()];
         for (w, &id) in self.wall_id.iter().enumerate() {
@@ -154,6 +169,10 @@ impl CpuSolver {
         }
         self.gathered_id.par_iter_mut().zip(perm).for_each(|(g, &k)| *g = self.id[k as usize]);
         std::mem::swap(&mut self.id, &mut self.gathered_id);
+        if self.params.mixture.is_some() {
+            self.gathered_phi.par_iter_mut().zip(perm).for_each(|(g, &k)| *g = self.phi[k as usize]);
+            std::mem::swap(&mut self.phi, &mut self.gathered_phi);
+        }
         self.coords.fill(&self.pos);
         for (i, &id) in self.id.iter().enumerate() {
             self.order[id as usize] = i as u32;
@@ -168,6 +187,7 @@ impl CpuSolver {
             &self.wall_coords,
             &self.wall_cells,
             &self.wall_near,
+            &self.phi,
             &mut self.sigma,
             &mut self.volume,
             &mut self.rho,
@@ -180,16 +200,31 @@ impl CpuSolver {
             &self.pos,
             &self.coords,
             &self.vel,
+            &self.phi,
             &self.rho,
             &self.p,
             &self.cells,
             &mut self.wall_p,
             &mut self.wall_rho,
             &mut self.wall_vel,
+            &mut self.wall_phi,
         );
-        let fluid = FluidView { pos: &self.pos, vel: &self.vel, volume: &self.volume, rho: &self.rho, p: &self.p };
+        let fluid =
+            FluidView { pos: &self.pos, vel: &self.vel, volume: &self.volume, rho: &self.rho, p: &self.p, phi: &self.phi };
         let wall = WallView { pos: &self.wall_pos, vel: &self.wall_vel, rho: &self.wall_rho, p: &self.wall_p };
         forces::forces(prm, &fluid, &wall, &self.lists, &mut self.acc);
+        // The mixture's passes, each only when the scene asks for its term.
+        let Some(mix) = &prm.mixture else { return };
+        if mix.mixing {
+            fick_mixing::fick_mixing(prm, &self.volume, &self.phi, &self.lists, &mut self.dphi);
+        }
+        if mix.coupling {
+            dutykh_coupling::dutykh_coupling(prm, &fluid, &wall, &self.wall_phi, &self.lists, &mut self.acc);
+        }
+        if mix.log_laplacian {
+            log_laplacian::log_laplacian(prm, &fluid, &self.lists, &mut self.alpha);
+            log_laplacian::log_laplacian_force(prm, &fluid, &self.alpha, &self.lists, &mut self.acc);
+        }
     }
 
     /// One kick-drift-kick step of at most `remaining` seconds. Order of passes (the GPU
@@ -204,15 +239,30 @@ impl CpuSolver {
         if dt <= 0.0 {
             return Ok(0.0);
         }
+        let mixing = self.params.mixture.as_ref().is_some_and(|m| m.mixing);
         integrate::kick_drift(&self.params, dt, &mut self.pos, &mut self.vel, &self.acc);
+        if mixing {
+            integrate::mix(dt, &mut self.phi, &self.dphi);
+        }
         self.t += dt;
         self.evaluate();
         integrate::kick(dt, &mut self.vel, &self.acc);
+        if mixing {
+            integrate::mix(dt, &mut self.phi, &self.dphi);
+        }
         Ok(dt)
     }
 
     fn reduce_state(&self) -> Reduction {
-        reduce::reduce(&self.params, &self.pos, &self.vel, &self.acc, &self.rho, &self.id, &self.order)
+        let fluid = reduce::ReduceView {
+            pos: &self.pos,
+            vel: &self.vel,
+            acc: &self.acc,
+            rho: &self.rho,
+            volume: &self.volume,
+            phi: &self.phi,
+        };
+        reduce::reduce(&self.params, &fluid, &self.id, &self.order)
     }
 }
 
@@ -281,6 +331,7 @@ impl Backend for CpuSolver {
             fr.velocity.push(self.vel[i].map(|c| c as f32));
             fr.density.push(self.rho[i] as f32);
             fr.pressure.push(self.p[i] as f32);
+            fr.phi[fr.position.len() - 1] = self.phi[i] as f32;
         }
         Ok(fr)
     }
@@ -299,7 +350,7 @@ impl Backend for CpuSolver {
             velocity: vec![[0.0; 3]; nw],
             density: by_id.iter().map(|&i| self.wall_rho[i] as f32).collect(),
             pressure: by_id.iter().map(|&i| self.wall_p[i] as f32).collect(),
-            phi: vec![1.0; nw],
+            phi: by_id.iter().map(|&i| self.wall_phi[i] as f32).collect(),
             phase: vec![0; nw],
         })
     }

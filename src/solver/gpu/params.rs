@@ -23,6 +23,7 @@ pub struct GpuParams {
     pub domain_len: [f32; 4],
     pub gravity: [f32; 4],
     pub front_dir: [f32; 4],
+    pub up: [f32; 4],
     pub h: f32,
     pub kernel_norm: f32,
     pub mass: f32,
@@ -41,7 +42,20 @@ pub struct GpuParams {
     pub support2: f32,
     pub gravity_ramp: f32,
     pub pressure_scale: f32,
-    pub pad: [u32; 2],
+    pub two_phase: u32,
+    pub rho_plus: f32,
+    pub rho_minus: f32,
+    pub mu_plus: f32,
+    pub mu_minus: f32,
+    pub kappa: f32,
+    pub coupling_coef: f32,
+    pub loglap_coef: f32,
+    pub c_max: f32,
+    pub core_phi: f32,
+    pub cloud_phi: f32,
+    pub floor: f32,
+    pub lap_scale: f32,
+    pub mix_coef: f32,
 }
 
 fn v4(a: [f64; 3]) -> [f32; 4] {
@@ -64,6 +78,9 @@ impl GpuParams {
         off_hi[3] = 0;
         let kernel = p.kernel();
         let tait = p.tait();
+        let m = p.mixture.as_ref();
+        let f_l = p.laplacian_factor;
+        let mf = |f: &dyn Fn(&crate::model::MixtureParams) -> f64| m.map_or(0.0, f) as f32;
         GpuParams {
             n_fluid,
             n_wall,
@@ -80,6 +97,7 @@ impl GpuParams {
             domain_len: v4(p.domain_len()),
             gravity: v4(p.gravity),
             front_dir: v4(p.front_dir),
+            up: v4(p.up),
             h: p.h as f32,
             kernel_norm: kernel.norm as f32,
             mass: p.mass as f32,
@@ -92,13 +110,26 @@ impl GpuParams {
             alpha: p.alpha as f32,
             cfl: p.cfl as f32,
             max_speed: p.max_speed as f32,
-            nu: p.nu as f32,
+            nu: p.nu_max as f32,
             wall_thickness: (p.wall_layers as f64 * p.dx) as f32,
             clamp_negative: p.clamp_negative_pressure as u32,
             support2: (4.0 * p.h * p.h) as f32,
             gravity_ramp: p.gravity_ramp as f32,
             pressure_scale: (1.0 / p.gradient_factor) as f32,
-            pad: [0; 2],
+            two_phase: m.is_some() as u32,
+            rho_plus: mf(&|m| m.rho_plus),
+            rho_minus: mf(&|m| m.rho_minus),
+            mu_plus: mf(&|m| m.rho_plus * m.nu_plus / f_l),
+            mu_minus: mf(&|m| m.rho_minus * m.nu_minus / f_l),
+            kappa: mf(&|m| m.kappa),
+            coupling_coef: mf(&|m| m.coupling_coef),
+            loglap_coef: mf(&|m| m.log_laplacian_coef),
+            c_max: p.c_max as f32,
+            core_phi: mf(&|m| m.core_phi),
+            cloud_phi: mf(&|m| m.cloud_phi),
+            floor: p.floor as f32,
+            lap_scale: (1.0 / f_l) as f32,
+            mix_coef: mf(&|m| 2.0 * m.kappa / (p.volume0 * f_l)),
         }
     }
 }
@@ -132,6 +163,14 @@ pub struct GpuPartial {
     pub speed_max: f32,
     pub accel_max: f32,
     pub front_max: f32,
+    pub phi_sum: f32,
+    pub air_sum: f32,
+    pub mixing_volume: f32,
+    pub core_front: f32,
+    pub cloud_front: f32,
+    pub cloud_top: f32,
+    pub phi_min: f32,
+    pub phi_max: f32,
     pub bad_id: u32,
     pub bad_code: u32,
     pub pad: [u32; 2],

@@ -62,6 +62,10 @@ pub struct GpuSolver {
     density: Pass,
     wall_pressure: Pass,
     forces: Pass,
+    /// The mixture's passes, built only when the scene asks for their term.
+    fick_mixing: Option<Pass>,
+    dutykh_coupling: Option<Pass>,
+    log_laplacian: Option<(Pass, Pass)>,
     kick_drift: Pass,
     kick: Pass,
     reduce_partials: Pass,
@@ -84,7 +88,9 @@ impl GpuSolver {
         let uniform = ctx.uniform_buffer_init("params", std::slice::from_ref(&gp));
 
         let pos_init: Vec<[f32; 4]> = res.fluid_pos.iter().map(|&x| v4(x)).collect();
-        let vel_init: Vec<[f32; 4]> = res.fluid_vel.iter().map(|&v| v4(v)).collect();
+        // phi rides in the velocity's w component, so the sort carries it along.
+        let vel_init: Vec<[f32; 4]> =
+            res.fluid_vel.iter().zip(&res.fluid_phi).map(|(&v, &phi)| [v[0] as f32, v[1] as f32, v[2] as f32, phi as f32]).collect();
         let ids_init: Vec<u32> = (0..n).collect();
         let pos = ctx.storage_buffer_init("pos", &pos_init);
         let vel = ctx.storage_buffer_init("vel", &vel_init);
@@ -112,8 +118,9 @@ impl GpuSolver {
 
         let clock = ctx.storage_buffer_init("clock", &[GpuClock::default()]);
         let (gx, gy) = grid_1d(n, RG);
-        let partials = ctx.storage_buffer("partials", (gx as u64 * gy as u64).max(1) * 48);
-        let result = ctx.storage_buffer("result", 48);
+        let partial_size = std::mem::size_of::<GpuPartial>() as u64;
+        let partials = ctx.storage_buffer("partials", (gx as u64 * gy as u64).max(1) * partial_size);
+        let result = ctx.storage_buffer("result", partial_size);
 
         let sorter = RadixSorter::new(&ctx, &keys, n, params.grid.key_bits())?;
 
@@ -139,7 +146,7 @@ impl GpuSolver {
             "density",
             pass_source(k, shaders::DENSITY),
             "main",
-            &[u, &pos, &cells, &wall_pos, &wall_cells, &dens],
+            &[u, &pos, &cells, &wall_pos, &wall_cells, &dens, &vel],
             n,
             WG,
         )?;
@@ -159,6 +166,41 @@ impl GpuSolver {
             n,
             WG,
         )?;
+        let mix = params.mixture.clone();
+        let on = |f: fn(&crate::model::MixtureParams) -> bool| mix.as_ref().is_some_and(f);
+        let fick_mixing = if on(|m| m.mixing) {
+            Some(make("fick_mixing", pass_source(k, shaders::FICK_MIXING), "main", &[u, &pos, &vel, &dens, &cells, &acc], n, WG)?)
+        } else {
+            None
+        };
+        let dutykh_coupling = if on(|m| m.coupling) {
+            Some(make(
+                "dutykh_coupling",
+                pass_source(k, shaders::DUTYKH_COUPLING),
+                "main",
+                &[u, &pos, &vel, &dens, &cells, &wall_pos, &wall_state, &wall_cells, &acc],
+                n,
+                WG,
+            )?)
+        } else {
+            None
+        };
+        let log_laplacian = if on(|m| m.log_laplacian) {
+            let alpha = ctx.storage_buffer("alpha", n.max(1) as u64 * 4);
+            let first =
+                make("log_laplacian", pass_source(k, shaders::LOG_LAPLACIAN), "main", &[u, &pos, &vel, &dens, &cells, &alpha], n, WG)?;
+            let second = make(
+                "log_laplacian_force",
+                pass_source(k, shaders::LOG_LAPLACIAN_FORCE),
+                "main",
+                &[u, &pos, &vel, &dens, &cells, &alpha, &acc],
+                n,
+                WG,
+            )?;
+            Some((first, second))
+        } else {
+            None
+        };
         let kick_drift = make("kick_drift", pass_source(k, shaders::KICK_DRIFT), "main", &[u, &clock, &acc, &pos, &vel], n, WG)?;
         let kick = make("kick", pass_source(k, shaders::KICK), "main", &[u, &clock, &acc, &vel], n, WG)?;
         let reduce_partials = make(
@@ -201,6 +243,9 @@ impl GpuSolver {
             density,
             wall_pressure,
             forces,
+            fick_mixing,
+            dutykh_coupling,
+            log_laplacian,
             kick_drift,
             kick,
             reduce_partials,
@@ -253,6 +298,16 @@ impl GpuSolver {
         self.density.record(&mut cp);
         self.wall_pressure.record(&mut cp);
         self.forces.record(&mut cp);
+        if let Some(p) = &self.fick_mixing {
+            p.record(&mut cp);
+        }
+        if let Some(p) = &self.dutykh_coupling {
+            p.record(&mut cp);
+        }
+        if let Some((lap, force)) = &self.log_laplacian {
+            lap.record(&mut cp);
+            force.record(&mut cp);
+        }
     }
 
     /// One kick-drift-kick step, dt chosen on the GPU (CpuSolver::step).
@@ -349,6 +404,14 @@ impl Backend for GpuSolver {
             speed_max: r.speed_max as f64,
             accel_max: r.accel_max as f64,
             front_max: r.front_max as f64,
+            phi_sum: r.phi_sum as f64,
+            air_sum: r.air_sum as f64,
+            mixing_volume: r.mixing_volume as f64,
+            core_front_max: r.core_front as f64,
+            cloud_front_max: r.cloud_front as f64,
+            cloud_top_max: r.cloud_top as f64,
+            phi_min: r.phi_min as f64,
+            phi_max: r.phi_max as f64,
             bad: FailureCause::from_code(r.bad_code).map(|c| (r.bad_id, c)),
         })
     }
@@ -371,7 +434,7 @@ impl Backend for GpuSolver {
             velocity: slot.iter().map(|&i| [vel[i][0], vel[i][1], vel[i][2]]).collect(),
             density: slot.iter().map(|&i| dens[i][1]).collect(),
             pressure: slot.iter().map(|&i| dens[i][2]).collect(),
-            phi: vec![1.0; n as usize],
+            phi: slot.iter().map(|&i| vel[i][3]).collect(),
             phase: vec![0; n as usize],
         })
     }
@@ -391,7 +454,7 @@ impl Backend for GpuSolver {
             velocity: vec![[0.0; 3]; nw],
             density: slot.iter().map(|&i| state[i][4]).collect(),
             pressure: slot.iter().map(|&i| state[i][3]).collect(),
-            phi: vec![1.0; nw],
+            phi: slot.iter().map(|&i| state[i][5]).collect(),
             phase: vec![0; nw],
         })
     }
