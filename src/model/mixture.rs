@@ -48,8 +48,8 @@ pub struct MixtureParams {
 }
 
 impl MixtureParams {
-    /// Derives the coefficients; `largest_phi` is the largest initial phi (for the default
-    /// core and cloud thresholds). An error is one line naming the scene key to change.
+    /// Derives the coefficients; `largest_phi` is the largest initial phi (the default core
+    /// and cloud thresholds are 50 % and 1 % of it). An error is one line naming the scene key to change.
     pub fn new(m: &Mixture, core_phi: Option<f64>, cloud_phi: Option<f64>, largest_phi: f64) -> Result<MixtureParams, String> {
         let (rp, rm, np, nm) = (m.snow_density, m.air_density, m.snow_viscosity, m.air_viscosity);
         let equal = (rp - rm).abs() <= EQUAL_DENSITY * rp;
@@ -77,8 +77,10 @@ impl MixtureParams {
         let mixing = m.mixing && kappa > 0.0;
         let coupling = m.coupling && !equal && kappa > 0.0;
         let log_laplacian = m.log_laplacian && !equal && kappa > 0.0 && mu0 != 0.0;
-        let core_phi = core_phi.unwrap_or(0.5 * largest_phi);
-        let cloud_phi = cloud_phi.unwrap_or(0.01 * largest_phi);
+        // Thresholds relative to the release's phi (to pure snow when there is no snow).
+        let base = if largest_phi > 0.0 { largest_phi } else { 1.0 };
+        let core_phi = core_phi.unwrap_or(0.5 * base);
+        let cloud_phi = cloud_phi.unwrap_or(0.01 * base);
         if cloud_phi >= core_phi {
             return Err(format!(
                 "output.cloud_phi = {cloud_phi} must be below output.core_phi = {core_phi} (defaults: 1 % and 50 % of the largest initial phi)"

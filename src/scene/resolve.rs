@@ -230,9 +230,12 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
     let c0 = match num.sound_speed {
         Some(c) => c,
         None => {
-            // The expected speed comes from what moves: the release, not the ambient air.
+            // The expected speed comes from what moves: the release, not the ambient air
+            // (all of it if there is no snow at all).
             let down = if gmag > 0.0 { g.map(|c| c / gmag) } else { [0.0; 3] };
-            let moving = || (0..fluid_pos.len()).filter(|&i| !ambient || fluid_phi[i] > 0.0);
+            let release_only = ambient && fluid_phi.iter().any(|&p| p > 0.0);
+            let phis = &fluid_phi;
+            let moving = || (0..fluid_pos.len()).filter(move |&i| !release_only || phis[i] > 0.0);
             let (lo, hi) = moving().fold((f64::MAX, f64::MIN), |(lo, hi), i| {
                 let z = -dot(fluid_pos[i], down);
                 (lo.min(z), hi.max(z))

@@ -128,6 +128,15 @@ impl CpuSolver {
         &self.params
     }
 
+    /// The current accelerations (with d phi/dt as a fourth component), in particle-id
+    /// order: what the force passes computed, for tests of single terms.
+    pub fn accelerations(&self) -> Vec<[f64; 4]> {
+        self.order.iter().map(|&k| {
+            let (a, d) = (self.acc[k as usize], self.dphi[k as usize]);
+            [a[0], a[1], a[2], d]
+        }).collect()
+    }
+
     /// A 64-bit digest (FNV-1a) of every bit of the state, in particle-id order: fluid
     /// position, velocity, acceleration, sigma, density, pressure; wall pressure, density
     /// and ghost velocity. Equal digests mean equal states, whatever the sort order; tests

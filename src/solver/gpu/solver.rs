@@ -44,6 +44,7 @@ pub struct GpuSolver {
     vel: wgpu::Buffer,
     ids: wgpu::Buffer,
     dens: wgpu::Buffer,
+    acc: wgpu::Buffer,
     pos_tmp: wgpu::Buffer,
     vel_tmp: wgpu::Buffer,
     ids_tmp: wgpu::Buffer,
@@ -227,6 +228,7 @@ impl GpuSolver {
             vel,
             ids,
             dens,
+            acc,
             pos_tmp,
             vel_tmp,
             ids_tmp,
@@ -264,6 +266,18 @@ impl GpuSolver {
 
     pub fn params(&self) -> &Params {
         &self.params
+    }
+
+    /// The current accelerations (w: d phi/dt), in particle-id order (for tests of single
+    /// terms; mirrors CpuSolver::accelerations).
+    pub fn accelerations(&self) -> Result<Vec<[f64; 4]>> {
+        let acc = self.read_vec4(&self.acc, self.n)?;
+        let ids: Vec<u32> = self.ctx.read_buffer::<u32>(&self.ids, 0, self.n as usize)?;
+        let mut out = vec![[0.0; 4]; self.n as usize];
+        for (i, &id) in ids.iter().enumerate() {
+            out[id as usize] = acc[i].map(|c| c as f64);
+        }
+        Ok(out)
     }
 
     fn encoder(&self) -> wgpu::CommandEncoder {

@@ -1,0 +1,308 @@
+//! The snow/air mixture model (seed section 3.2, Dutykh et al. 2011): Fick mixing against
+//! the analytic erf solution, each Dutykh momentum term against an analytic field on both
+//! backends, and stability over the extremes of the density ratio and phi.
+mod common;
+
+use common::*;
+use powder::scene::resolve::Overrides;
+use powder::solver::cpu::CpuSolver;
+
+/// A fully periodic box of air and snow, at rest, without gravity: `[[fluid]]` fills
+/// x < `split` with phi = 1, ambient air the rest. 40 x 6 x 6 particles at dx = 1 cm.
+fn diffusion_scene(kappa: f64, end: f64) -> String {
+    format!(
+        r#"
+name = "Fick diffusion of a phi step"
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [0.4, 0.06, 0.06]
+periodic = [true, true, true]
+[gravity]
+vector = [0.0, 0.0, 0.0]
+[mixture]
+snow_density = 2.0
+snow_viscosity = 1e-4
+air_density = 1.0
+air_viscosity = 1e-4
+diffusivity = {kappa}
+coupling = false
+log_laplacian = false
+ambient_air = true
+[[fluid]]
+min = [0.0, 0.0, 0.0]
+max = [0.2, 0.06, 0.06]
+phi = 1.0
+[resolution]
+spacing = 0.01
+[numerics]
+sound_speed = 1.0
+[output]
+end_time = {end}
+frame_every = {end}
+"#
+    )
+}
+
+/// phi(x, t) for phi = 1 on (0, L/2) of a period L, phi = 0 elsewhere: a sum of erf images.
+fn erf_solution(x: f64, t: f64, kappa: f64, period: f64) -> f64 {
+    let s = (4.0 * kappa * t).sqrt();
+    let mut phi = 0.0;
+    for n in -3..=3 {
+        let shift = n as f64 * period;
+        phi += 0.5 * (libm_erf((x - shift) / s) - libm_erf((x - 0.5 * period - shift) / s));
+    }
+    phi
+}
+
+/// erf to ~1e-7 (Abramowitz & Stegun 7.1.26), enough for a profile checked at 1e-2.
+fn libm_erf(x: f64) -> f64 {
+    let t = 1.0 / (1.0 + 0.3275911 * x.abs());
+    let y = 1.0
+        - (((((1.061405429 * t - 1.453152027) * t) + 1.421413741) * t - 0.284496736) * t + 0.254829592)
+            * t
+            * (-x * x).exp();
+    if x >= 0.0 { y } else { -y }
+}
+
+fn diffusion_error(which: Which) -> (f64, f64, f64) {
+    // kappa t = 4e-4 m^2: the erf width sqrt(4 kappa t) = 4 dx, resolved by ~8 particles.
+    let (kappa, end) = (4e-4, 1.0);
+    let text = diffusion_scene(kappa, end);
+    let res = resolve(&text, &Overrides::default());
+    assert_eq!(res.fluid_particles, 40 * 6 * 6);
+    let dir = tempfile::tempdir().unwrap();
+    let log = run_to_log(which, &res, &text, dir.path(), "diffusion");
+    let frames = log.frames().unwrap();
+    let last = frames.last().unwrap();
+    assert!((last.t - end).abs() < 1e-9);
+    let (mut worst, mut sq) = (0.0f64, 0.0f64);
+    for (x, &phi) in last.position.iter().zip(&last.phi) {
+        let e = (phi as f64 - erf_solution(x[0] as f64, end, kappa, 0.4)).abs();
+        worst = worst.max(e);
+        sq += e * e;
+    }
+    let rms = (sq / last.phi.len() as f64).sqrt();
+    let d = log.diagnostics().unwrap();
+    let (m0, m1) = (d[0].total_mass, d.last().unwrap().total_mass);
+    eprintln!("{which:?}: phi error max {worst:.4}, rms {rms:.4}; mass drift {:.2e}", (m1 - m0) / m0);
+    (worst, rms, ((m1 - m0) / m0).abs())
+}
+
+/// Diffusion alone relaxes a phi step like erf, and total mass stays constant.
+///
+/// Bound on the profile: 0.02 of the jump. The first-derivative Laplacian is exact for
+/// quadratic fields on the rest lattice (its lattice factor), so its error is the O(h^2)
+/// truncation on the erf profile of width 4 dx, plus the start: the initial step sits
+/// between two lattice layers, the analytic one at a point. Measured: max 0.0049, rms 0.0025
+/// on both backends.
+///
+/// Bound on mass: pairwise antisymmetric exchange conserves it to rounding: 1e-12 in f64;
+/// in f32 each particle's sum rounds on its own: measured 1.3e-14 (CPU), 1.1e-7 (GPU).
+#[test]
+fn fick_mixing_relaxes_a_step_like_erf() {
+    for (which, mass_tol) in [(Which::Cpu, 1e-12), (Which::Gpu, 1e-6)] {
+        let (worst, rms, drift) = diffusion_error(which);
+        assert!(worst < 0.02, "{which:?}: phi differs from erf by {worst:.4}");
+        assert!(rms < 0.01, "{which:?}: rms {rms:.4}");
+        assert!(drift <= mass_tol, "{which:?}: mass drifted by {drift:.2e}");
+    }
+}
+
+/// A periodic box with a smooth stratification phi(y) = 0.5 + 0.25 sin(k y) and a shear flow
+/// u(y) = U sin(k y) (x-velocity), no gravity.
+fn field_scene(terms: &str) -> powder::scene::Resolved {
+    let text = format!(
+        r#"
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [0.06, 0.4, 0.06]
+periodic = [true, true, true]
+[gravity]
+vector = [0.0, 0.0, 0.0]
+[mixture]
+snow_density = 100.0
+snow_viscosity = 1e-3
+air_density = 10.0
+air_viscosity = 1e-5
+mixing = false
+{terms}
+ambient_air = true
+[[fluid]]
+min = [0.0, 0.0, 0.0]
+max = [0.06, 0.01, 0.06]
+[resolution]
+spacing = 0.01
+[numerics]
+sound_speed = 10.0
+[output]
+end_time = 0.01
+frame_every = 0.01
+"#
+    );
+    let mut res = resolve(&text, &Overrides::default());
+    let k = 2.0 * std::f64::consts::PI / 0.4;
+    for i in 0..res.fluid_pos.len() {
+        let y = res.fluid_pos[i][1];
+        res.fluid_phi[i] = 0.5 + 0.25 * (k * y).sin();
+        res.fluid_vel[i] = [0.1 * (k * y).sin(), 0.0, 0.0];
+    }
+    res
+}
+
+/// Accelerations on both backends, as (cpu, gpu), in id order.
+fn accelerations(res: &powder::scene::Resolved) -> (Vec<[f64; 4]>, Vec<[f64; 4]>) {
+    let cpu = CpuSolver::new(res).accelerations();
+    let gpu = gpu(res).accelerations().unwrap();
+    (cpu, gpu)
+}
+
+/// The Dutykh terms' accelerations, isolated by differencing runs with and without them,
+/// agree with the analytic field and between GPU and CPU.
+///
+/// rho(y) = rho- + phi(y) (rho+ - rho-), u = U sin(k y) e_x, so
+/// coupling: a = -(kappa/rho) grad(rho) x curl(v) = (kappa/rho) rho' u' e_x;
+/// log-Laplacian: a = -(c/rho) (log rho)''' e_y, c = 2 kappa mu0.
+/// The wavelength is 40 dx, so k h = 0.2: the difference-form gradient's relative error is
+/// O((k h)^2) ~ 4 %, the third derivative's about twice that. Bounds: 5 % and 10 % of the
+/// peak. GPU vs CPU: f32 rounding of sums of O(100) terms whose differences are taken,
+/// measured ~1e-4 of the peak; bound 1e-3 (2e-3 for the third derivative).
+/// Measured on lavapipe: coupling 1.1 % vs analytic, 2e-6 GPU vs CPU; log-Laplacian 4.7 %
+/// and 9e-5.
+#[test]
+fn dutykh_terms_match_analytic_fields_on_both_backends() {
+    let base = field_scene("coupling = false\nlog_laplacian = false");
+    let (c0, g0) = accelerations(&base);
+    let k = 2.0 * std::f64::consts::PI / 0.4;
+    for (terms, axis, bound, gpu_bound) in [
+        ("coupling = true\nlog_laplacian = false", 0usize, 0.05, 1e-3),
+        ("coupling = false\nlog_laplacian = true", 1usize, 0.10, 2e-3),
+    ] {
+        let res = field_scene(terms);
+        let m = res.params.mixture.clone().unwrap();
+        let (c1, g1) = accelerations(&res);
+        let (rp, rm) = (m.rho_plus, m.rho_minus);
+        let exact = |y: f64| {
+            let (s, c) = ((k * y).sin(), (k * y).cos());
+            let b = 0.25 * (rp - rm);
+            let rho = rm + (0.5 + 0.25 * s) * (rp - rm);
+            let (r1, r2, r3) = (b * k * c, -b * k * k * s, -b * k * k * k * c);
+            if axis == 0 {
+                m.coupling_coef * r1 * (0.1 * k * c) / rho
+            } else {
+                let f3 = r3 / rho - 3.0 * r1 * r2 / (rho * rho) + 2.0 * (r1 / rho).powi(3);
+                -m.log_laplacian_coef * f3 / rho
+            }
+        };
+        let peak = (0..400).map(|i| exact(i as f64 * 1e-3).abs()).fold(0.0, f64::max);
+        let (mut e_cpu, mut e_gpu, mut other) = (0.0f64, 0.0f64, 0.0f64);
+        for i in 0..res.fluid_pos.len() {
+            let y = res.fluid_pos[i][1];
+            let a_cpu = c1[i][axis] - c0[i][axis];
+            let a_gpu = g1[i][axis] - g0[i][axis];
+            e_cpu = e_cpu.max((a_cpu - exact(y)).abs());
+            e_gpu = e_gpu.max((a_gpu - a_cpu).abs());
+            for ax in (0..3).filter(|&ax| ax != axis) {
+                other = other.max((c1[i][ax] - c0[i][ax]).abs());
+            }
+        }
+        eprintln!(
+            "{}: peak {peak:.3e}, CPU vs analytic {:.2e}, GPU vs CPU {:.2e}, other components {:.2e} (relative to peak)",
+            terms.lines().find(|l| l.ends_with("true")).unwrap(),
+            e_cpu / peak,
+            e_gpu / peak,
+            other / peak
+        );
+        assert!(peak > 0.0);
+        assert!(e_cpu < bound * peak, "CPU term differs from the analytic field by {:.3} of its peak", e_cpu / peak);
+        assert!(e_gpu < gpu_bound * peak, "GPU term differs from the CPU by {:.2e} of its peak", e_gpu / peak);
+        assert!(other < bound * peak, "the term leaks into other components: {:.3} of its peak", other / peak);
+    }
+}
+
+/// A powder_cloud-like release in still air: a 5 x 5 cm block of phi = `phi` collapsing in a
+/// 20 x 10 cm box (periodic slab 6 layers thick), densities rho+ = ratio, rho- = 1 kg/m^3.
+fn extreme_scene(ratio: f64, phi: f64, diffusivity: Option<f64>) -> String {
+    let kappa = diffusivity.map_or(String::new(), |k| format!("diffusivity = {k}"));
+    format!(
+        r#"
+name = "extreme: rho+/rho- = {ratio}, phi = {phi}"
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [0.2, 0.1, 0.06]
+periodic = [false, false, true]
+[mixture]
+snow_density = {ratio}
+snow_viscosity = 1e-3
+air_density = 1.0
+air_viscosity = 1.5e-5
+{kappa}
+ambient_air = true
+[[fluid]]
+min = [0.0, 0.0, 0.0]
+max = [0.05, 0.05, 0.06]
+phi = {phi}
+[resolution]
+spacing = 0.01
+[output]
+end_time = 0.01
+frame_every = 0.01
+"#
+    )
+}
+
+/// Every density ratio and release phi either runs cleanly (no divergence, phi inside
+/// [0, 1], total and snow mass conserved) or is refused up front with a one-line message
+/// naming the key to change. Nothing blows up silently.
+///
+/// Bounds: phi may leave [0, 1] only by rounding (1e-12): explicit Fick mixing at the
+/// step limit 0.125 h^2/kappa keeps every update a convex combination of neighbours
+/// (measured: never outside). Masses are conserved to f64 rounding (1e-12 relative;
+/// measured at most 3e-14). The CFL step falls as sqrt(rho+/rho-): 2e-4 s at a ratio of 1
+/// to 1e-5 s at 1000 with phi = 1 (the common stiffness gives the air c0 sqrt(1000)).
+#[test]
+fn extremes_of_density_ratio_and_phi_run_or_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    for ratio in [1.0, 2.0, 10.0, 100.0, 1000.0] {
+        for phi in [0.0, 0.01, 0.5, 1.0] {
+            let text = extreme_scene(ratio, phi, None);
+            let scene = powder::scene::parse(&text, "extreme").unwrap();
+            let res = match powder::scene::resolve(&scene, &Overrides::default()) {
+                Ok(r) => r,
+                Err(e) => {
+                    // Equal densities with different viscosities leave nu_bar undefined.
+                    let msg = e.to_string();
+                    eprintln!("ratio {ratio}, phi {phi}: refused: {msg}");
+                    assert_eq!(ratio, 1.0, "only rho+ = rho- with nu+ != nu- may be refused, got: {msg}");
+                    assert!(msg.contains("mixture.diffusivity") && !msg.contains('\n'), "{msg}");
+                    // With the diffusivity given it must run like the others.
+                    let text = extreme_scene(ratio, phi, Some(2e-3));
+                    check_clean_run(&text, dir.path(), ratio, phi);
+                    continue;
+                }
+            };
+            drop(res);
+            check_clean_run(&text, dir.path(), ratio, phi);
+        }
+    }
+}
+
+fn check_clean_run(text: &str, dir: &std::path::Path, ratio: f64, phi: f64) {
+    let res = resolve(text, &Overrides::default());
+    let log = run_to_log(Which::Cpu, &res, text, dir, "extreme");
+    let d = log.diagnostics().unwrap();
+    let (first, last) = (&d[0], d.last().unwrap());
+    assert!((last.t - 0.01).abs() < 1e-12, "ratio {ratio}, phi {phi}: stopped at t = {}", last.t);
+    let lo = d.iter().map(|s| s.phi_min.unwrap()).fold(f64::MAX, f64::min);
+    let hi = d.iter().map(|s| s.phi_max.unwrap()).fold(f64::MIN, f64::max);
+    let dm = (last.total_mass - first.total_mass).abs() / first.total_mass;
+    let snow0 = first.snow_mass.unwrap();
+    let ds = if snow0 > 0.0 { (last.snow_mass.unwrap() - snow0).abs() / snow0 } else { last.snow_mass.unwrap() };
+    let steps = last.step;
+    let vmax = d.iter().map(|s| s.max_speed).fold(0.0, f64::max);
+    eprintln!(
+        "ratio {ratio:>6}, phi {phi:>4}: {steps:>5} steps, dt {:.2e}, phi in [{lo:.2e}, {hi:.6}], mass drift {dm:.1e}, snow drift {ds:.1e}, max speed {vmax:.3} m/s",
+        last.dt
+    );
+    assert!(lo >= -1e-12 && hi <= 1.0 + 1e-12, "ratio {ratio}, phi {phi}: phi left [0, 1]: [{lo}, {hi}]");
+    assert!(dm <= 1e-12 && ds <= 1e-12, "ratio {ratio}, phi {phi}: mass drift {dm:.2e}, snow {ds:.2e}");
+}
