@@ -12,7 +12,7 @@ use powder::solver::{Backend, cpu::CpuSolver};
 use std::time::{Duration, Instant};
 
 fn resolved(scene: &str, edits: &[(&str, &str)], particles: u64) -> Resolved {
-    let ov = Overrides { particles: Some(particles), until: None, frame_every: None };
+    let ov = Overrides { particles: Some(particles), ..Default::default() };
     common::resolve(&common::scene_text(scene, edits), &ov)
 }
 

@@ -57,6 +57,10 @@ pub struct SimulateArgs {
     /// Interval between particle frames [s] (overrides output.frame_every).
     #[arg(long, value_name = "SECONDS")]
     pub frame_every: Option<f64>,
+    /// Discretisation (overrides numerics.formulation): this project's, or the seed
+    /// thesis's algorithm for comparison (CPU only).
+    #[arg(long, value_enum)]
+    pub formulation: Option<crate::scene::Formulation>,
     /// No progress bar, no summary line.
     #[arg(long, short)]
     pub quiet: bool,

@@ -3,8 +3,8 @@
 use super::progress::Bar;
 use super::{BackendKind, SimulateArgs};
 use crate::record::LogWriter;
-use crate::scene::{self, resolve::Overrides};
-use crate::solver::{Backend, BackendInfo, cpu::CpuSolver, driver, gpu::GpuContext, gpu::GpuSolver};
+use crate::scene::{self, Formulation, resolve::Overrides};
+use crate::solver::{Backend, BackendInfo, cpu::CpuSolver, driver, gpu::GpuContext, gpu::GpuSolver, thesis::ThesisSolver};
 use crate::{Error, Result};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
@@ -13,14 +13,27 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 pub fn run(args: &SimulateArgs) -> Result<()> {
     let file = scene::load(&args.scene)?;
-    let ov = Overrides { particles: args.particles, until: args.until, frame_every: args.frame_every };
+    let ov = Overrides {
+        particles: args.particles,
+        until: args.until,
+        frame_every: args.frame_every,
+        formulation: args.formulation,
+    };
     let res = scene::resolve(&file.scene, &ov).map_err(|e| match e {
         Error::Input(m) => Error::Input(format!("{}: {m}", args.scene.display())),
         other => other,
     })?;
     let resolved_json = res.to_json();
 
+    let thesis = res.params.formulation == Formulation::Thesis;
     let mut backend: Box<dyn Backend> = match args.backend {
+        BackendKind::Cpu if thesis => Box::new(ThesisSolver::new(&res)),
+        BackendKind::Gpu if thesis => {
+            return Err(crate::Error::input(format!(
+                "{}: formulation \"thesis\" (the seed's algorithm, kept for comparison) runs on the CPU only; add --backend cpu",
+                args.scene.display()
+            )));
+        }
         BackendKind::Cpu => Box::new(CpuSolver::new(&res)),
         BackendKind::Gpu => Box::new(GpuSolver::new(GpuContext::new()?, &res)?),
     };

@@ -6,6 +6,7 @@
 pub mod eos;
 pub mod kernel;
 pub mod mixture;
+pub mod mueller;
 pub mod params;
 
 pub use mixture::MixtureParams;

@@ -213,7 +213,7 @@ pub enum KernelKind {
 }
 
 /// Which discretisation runs the scene.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Formulation {
     /// This project's: number-density volumes, Tait with a common stiffness, Wendland C2 (or

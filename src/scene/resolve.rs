@@ -20,6 +20,8 @@ pub struct Overrides {
     pub until: Option<f64>,
     /// Replace `output.frame_every`.
     pub frame_every: Option<f64>,
+    /// Replace `numerics.formulation`.
+    pub formulation: Option<Formulation>,
 }
 
 /// A scene turned into particles and parameters.
@@ -78,6 +80,15 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
         }
     }
 
+    if let Some(f) = ov.formulation {
+        scene.numerics.formulation = f;
+        // A thesis scene's fixed step means nothing to the powder formulation; otherwise the
+        // same checks as for a scene that names the formulation itself.
+        if f != Formulation::Thesis {
+            scene.numerics.time_step = None;
+        }
+        super::validate::validate(&scene).map_err(|m| Error::input(format!("--formulation: {m}")))?;
+    }
     let d = scene.domain.clone();
     let num = &scene.numerics;
 

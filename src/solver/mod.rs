@@ -10,6 +10,7 @@ pub mod diagnostics;
 pub mod driver;
 pub mod gpu;
 pub mod reduction;
+pub mod thesis;
 
 pub use diagnostics::Diagnostics;
 pub use reduction::{Failure, FailureCause, Reduction};
