@@ -3,7 +3,7 @@
 //! The data flows through the modules in this order:
 //! `scene` (TOML in, validated and resolved) -> `model` (kernels, equation of state,
 //! physical parameters) -> `solver` (GPU via wgpu, CPU reference in f64) -> `record`
-//! (MCAP write/read) -> `inspect`.
+//! (MCAP write/read) -> `inspect`, `check` and `render` (pictures of a log).
 
 pub mod check;
 pub mod cli;
@@ -11,6 +11,7 @@ pub mod error;
 pub mod inspect;
 pub mod model;
 pub mod record;
+pub mod render;
 pub mod scene;
 pub mod solver;
 

@@ -34,10 +34,13 @@ const PANEL_H: usize = 180;
 const LEFT: (usize, usize) = (100, 650);
 const RIGHT: (usize, usize) = (770, 1100);
 
-struct Canvas {
-    w: usize,
-    h: usize,
-    px: Vec<u8>,
+/// An RGB image drawn on the CPU; also used by `powder render` for its colour bar and
+/// labels.
+pub(crate) struct Canvas {
+    pub(crate) w: usize,
+    pub(crate) h: usize,
+    /// Row-major RGB, 3 bytes per pixel.
+    pub(crate) px: Vec<u8>,
 }
 
 /// A rectangle of the canvas and the data range it shows.
@@ -67,7 +70,7 @@ impl Frame {
 }
 
 impl Canvas {
-    fn new(w: usize, h: usize) -> Canvas {
+    pub(crate) fn new(w: usize, h: usize) -> Canvas {
         Canvas {
             w,
             h,
@@ -75,14 +78,14 @@ impl Canvas {
         }
     }
 
-    fn set(&mut self, x: i64, y: i64, c: Rgb) {
+    pub(crate) fn set(&mut self, x: i64, y: i64, c: Rgb) {
         if x >= 0 && y >= 0 && (x as usize) < self.w && (y as usize) < self.h {
             let i = (y as usize * self.w + x as usize) * 3;
             self.px[i..i + 3].copy_from_slice(&c);
         }
     }
 
-    fn rect(&mut self, x0: usize, y0: usize, x1: usize, y1: usize, c: Rgb) {
+    pub(crate) fn rect(&mut self, x0: usize, y0: usize, x1: usize, y1: usize, c: Rgb) {
         for y in y0..y1.min(self.h) {
             for x in x0..x1.min(self.w) {
                 self.set(x as i64, y as i64, c);
@@ -152,7 +155,14 @@ impl Canvas {
     }
 
     /// ASCII text in the 8x8 font, top-left at (x, y).
-    fn text(&mut self, x: usize, y: usize, s: &str, c: Rgb) {
+    pub(crate) fn text(&mut self, x: usize, y: usize, s: &str, c: Rgb) {
+        self.text_scaled(x, y, s, c, 1);
+    }
+
+    /// ASCII text in the 8x8 font magnified `scale` times (each glyph `8 scale` pixels
+    /// square), top-left at (x, y).
+    pub(crate) fn text_scaled(&mut self, x: usize, y: usize, s: &str, c: Rgb, scale: usize) {
+        let scale = scale.max(1);
         for (k, ch) in s.chars().enumerate() {
             let code = if ch.is_ascii() {
                 ch as usize
@@ -163,14 +173,15 @@ impl Canvas {
             for (row, bits) in glyph.iter().enumerate() {
                 for col in 0..8 {
                     if bits & (1 << col) != 0 {
-                        self.set((x + 8 * k + col) as i64, (y + row) as i64, c);
+                        let (gx, gy) = (x + scale * (8 * k + col), y + scale * row);
+                        self.rect(gx, gy, gx + scale, gy + scale, c);
                     }
                 }
             }
         }
     }
 
-    fn text_right(&mut self, x_end: usize, y: usize, s: &str, c: Rgb) {
+    pub(crate) fn text_right(&mut self, x_end: usize, y: usize, s: &str, c: Rgb) {
         self.text(x_end.saturating_sub(8 * s.len()), y, s, c);
     }
 
@@ -178,8 +189,10 @@ impl Canvas {
         self.text(x_mid.saturating_sub(4 * s.len()), y, s, c);
     }
 
-    fn save(&self, path: &Path) -> Result<()> {
-        let err = |e: String| Error::Io(format!("cannot write plot {}: {e}", path.display()));
+    /// Writes the image as an 8-bit RGB PNG (no time or text chunks, so the same pixels give
+    /// the same bytes).
+    pub(crate) fn save(&self, path: &Path) -> Result<()> {
+        let err = |e: String| Error::Io(format!("cannot write image {}: {e}", path.display()));
         let file = std::fs::File::create(path).map_err(|e| err(e.to_string()))?;
         let mut enc =
             png::Encoder::new(std::io::BufWriter::new(file), self.w as u32, self.h as u32);

@@ -28,6 +28,8 @@ pub enum Command {
     Check(crate::check::CheckArgs),
     /// Write a golden file (reference curves with tolerance bands) from a log.
     Golden(crate::check::GoldenArgs),
+    /// Draw a frame of a log as a PNG (--at T) or an animation as a GIF (--from/--to/--fps).
+    Render(crate::render::RenderArgs),
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -99,6 +101,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Inspect(a) => crate::inspect::run(&a.log, a.json, a.csv.as_deref()),
         Command::Check(a) => crate::check::run_check(&a),
         Command::Golden(a) => crate::check::run_golden(&a),
+        Command::Render(a) => crate::render::run(&a),
     }
 }
 

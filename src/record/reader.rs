@@ -25,7 +25,7 @@ use super::frame::{ParticleFrame, decode};
 use super::writer::crc32;
 use super::{
     DIAGNOSTICS_MESSAGE_ENCODING, PARTICLE_MESSAGE_ENCODING, TOPIC_BOUNDARY, TOPIC_DIAGNOSTICS,
-    TOPIC_PARTICLES, ns_to_time,
+    TOPIC_PARTICLES, ns_to_time, time_to_ns,
 };
 use crate::solver::Diagnostics;
 use crate::{Error, Result};
@@ -665,7 +665,15 @@ impl LogReader {
     /// hold that topic. Without a summary, a chunk that fails to decode ends the read (the
     /// messages before it are returned); with one, it is an error.
     fn read_topic(&self, topic: &str) -> Result<Vec<RawMessage>> {
+        self.read_topic_in(topic, None, true)
+    }
+
+    /// [`LogReader::read_topic`] limited to messages with log time in `window` (inclusive,
+    /// ns), skipping chunks whose time range misses it; without `keep_data` the messages come
+    /// back with empty data (their times only).
+    fn read_topic_in(&self, topic: &str, window: Option<(u64, u64)>, keep_data: bool) -> Result<Vec<RawMessage>> {
         let ids = self.channel_ids(topic);
+        let inside = |t: u64| window.is_none_or(|(a, b)| a <= t && t <= b);
         let mut cost = ReadCost::default();
         let mut out = Vec::new();
         if !ids.is_empty() {
@@ -675,16 +683,19 @@ impl LogReader {
                         continue;
                     }
                 }
+                if window.is_some_and(|(a, b)| c.end_ns < a || c.start_ns > b) {
+                    continue;
+                }
                 cost.chunks += 1;
                 cost.bytes += c.length;
                 let mut mine = Vec::new();
                 let result = for_each_record(&self.map, c, |r| {
                     if let Record::Message { header, data } = r {
-                        if ids.contains(&header.channel_id) {
+                        if ids.contains(&header.channel_id) && inside(header.log_time) {
                             mine.push(RawMessage {
                                 log_time: header.log_time,
                                 sequence: header.sequence,
-                                data: data.into_owned(),
+                                data: if keep_data { data.into_owned() } else { Vec::new() },
                             });
                         }
                     }
@@ -751,6 +762,28 @@ impl LogReader {
     /// All particle frames, in time order.
     pub fn frames(&self) -> Result<Vec<ParticleFrame>> {
         self.decode_all(TOPIC_PARTICLES)
+    }
+
+    /// The simulation times [s] of the particle frames, in order, without decoding them
+    /// (each frame's chunk is still decompressed once to find its message).
+    pub fn frame_times(&self) -> Result<Vec<f64>> {
+        self.check_encoding(TOPIC_PARTICLES, PARTICLE_MESSAGE_ENCODING)?;
+        Ok(self.read_topic_in(TOPIC_PARTICLES, None, false)?.iter().map(|m| ns_to_time(m.log_time)).collect())
+    }
+
+    /// The particle frames with log times in [t0, t1] (seconds, inclusive, on the log's
+    /// nanosecond clock), reading only the chunks that overlap that window.
+    pub fn frames_between(&self, t0: f64, t1: f64) -> Result<Vec<ParticleFrame>> {
+        self.check_encoding(TOPIC_PARTICLES, PARTICLE_MESSAGE_ENCODING)?;
+        let window = (time_to_ns(t0.max(0.0)), time_to_ns(t1.max(0.0)));
+        self.read_topic_in(TOPIC_PARTICLES, Some(window), true)?
+            .into_iter()
+            .map(|m| {
+                decode(&m.data).map_err(|e| {
+                    Error::Input(format!("{}: {TOPIC_PARTICLES} message {}: {e}", self.path.display(), m.sequence))
+                })
+            })
+            .collect()
     }
 
     /// The boundary particles, if the log has them.
