@@ -53,6 +53,10 @@ struct Params {
     floor: f32,
     lap_scale: f32,   // 1 / laplacian lattice factor
     mix_coef: f32,    // 2 kappa / (V0 f_L)
+    max_speed_scales: u32, // the speed limit scales with the particle's sound speed
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // Wall particle state written by wall_pressure.wgsl: ghost velocity and pressure in
@@ -119,6 +123,12 @@ fn rest_density(phi: f32) -> f32 {
 fn particle_mass(phi: f32) -> f32 {
     if (P.two_phase == 0u) { return P.mass; }
     return P.volume0 * (P.rho_minus + phi * (P.rho_plus - P.rho_minus));
+}
+
+// The divergence limit on a particle's speed (Params::speed_limit).
+fn speed_limit(phi: f32) -> f32 {
+    if (P.max_speed_scales == 0u) { return P.max_speed; }
+    return P.max_speed * sqrt(P.rho0 / rest_density(phi));
 }
 
 // Dynamic viscosity over the Laplacian's lattice factor.

@@ -59,7 +59,7 @@ fn main(
         var code = 0u;
         if (!finite) {
             code = 1u;
-        } else if (speed > P.max_speed) {
+        } else if (speed > speed_limit(phi)) {
             code = 2u;
         } else {
             let lo = P.domain_min.xyz - vec3<f32>(P.wall_thickness);

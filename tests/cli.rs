@@ -43,6 +43,32 @@ fn malformed_scenes_are_rejected_with_one_line() {
     assert_rejected(&good.replace("cfl = 0.25", "cfl = 7.0"), "numerics.cfl = 7");
     assert_rejected(&good.replace("kernel = \"wendland-c2\"", "kernel = \"gaussian\""), "unknown variant `gaussian`");
     assert_rejected(&good.replace("max = [0.1, 0.1, 0.03]", "max = [0.3, 0.1, 0.03]"), "outside the domain");
+
+    // The mixture: its keys, their ranges and the model's own coefficients.
+    let mix = scene_text("powder_cloud.toml", &[]);
+    assert_rejected(&good.replace("[[fluid]]", "[[fluid]]\nphi = 0.5"), "fluid[0].phi: a volume fraction needs a [mixture]");
+    assert_rejected(&mix.replace("phi = 1.0", "phi = 1.5"), "fluid[0].phi = 1.5 is out of range [0, 1]");
+    assert_rejected(&mix.replace("air_density = 1.2", "air_density = 200.0"), "exceeds mixture.snow_density");
+    assert_rejected(&mix.replace("snow_viscosity = 1e-3", "snow_viscosity = 1e-8"), "nu_bar");
+    assert_rejected(&mix.replace("[mixture]", "[material]\ndensity = 500.0\n[mixture]"), "remove [material]");
+    assert_rejected(&mix.replace("ambient_air = true", "ambient_air = true\ncloud = true"), "unknown field `cloud`");
+    assert_rejected(
+        &scene_text("thesis_fig501.toml", &[("spacing = 0.01", "spacing = 0.01\n[numerics]\ntime_step = 1e-4")]),
+        "numerics.time_step: a fixed step is only for formulation = \"thesis\"",
+    );
+}
+
+/// The thesis formulation is CPU only: on the GPU it is refused up front with one line.
+#[test]
+fn thesis_formulation_needs_the_cpu_backend() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = repo().join("examples/thesis_fig501.toml");
+    let o = powder(dir.path(), &["simulate", scene.to_str().unwrap(), "-o", "t.mcap", "--formulation", "thesis", "--particles", "300"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("--backend cpu"), "{err}");
+    assert!(!dir.path().join("t.mcap").exists(), "no log is started for a refused run");
 }
 
 #[test]

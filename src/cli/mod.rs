@@ -63,6 +63,10 @@ pub struct SimulateArgs {
     /// thesis's algorithm for comparison (CPU only).
     #[arg(long, value_enum)]
     pub formulation: Option<crate::scene::Formulation>,
+    /// After the run, take N more steps timing every pass (GPU timestamp queries, or the
+    /// wall clock on the CPU) and print each pass's cost per step. The log is not changed.
+    #[arg(long, value_name = "N")]
+    pub profile: Option<u32>,
     /// No progress bar, no summary line.
     #[arg(long, short)]
     pub quiet: bool,

@@ -67,6 +67,12 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             args.output.display()
         );
     }
+    if let Some(steps) = args.profile {
+        match backend.profile(summary.t, steps)? {
+            Some(costs) => print!("{}", costs.table()),
+            None => eprintln!("powder: --profile: this backend cannot time its passes (no GPU timestamp queries on {})", info.adapter),
+        }
+    }
     Ok(())
 }
 

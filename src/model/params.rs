@@ -86,6 +86,10 @@ pub struct Params {
     pub cfl: f64,
     /// Divergence limit on speed [m/s].
     pub max_speed: f64,
+    /// The limit scales with each particle's own sound speed, max_speed sqrt(rho0 / rest
+    /// density) (the default for a mixture, where max_speed is not given: a light particle
+    /// is weakly compressible up to its own, larger, sound speed).
+    pub max_speed_scales: bool,
     pub domain_min: [f64; 3],
     pub domain_max: [f64; 3],
     pub periodic: [bool; 3],
@@ -146,6 +150,11 @@ impl Params {
             dt = dt.min(0.125 * self.h * self.h / kappa);
         }
         dt
+    }
+
+    /// The divergence limit on the speed of a particle with snow fraction phi [m/s].
+    pub fn speed_limit(&self, phi: f64) -> f64 {
+        if self.max_speed_scales { self.max_speed * (self.rho0 / self.rest_density(phi)).sqrt() } else { self.max_speed }
     }
 
     /// The Fick diffusivity in use (0: no mixing).

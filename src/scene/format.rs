@@ -264,7 +264,8 @@ pub struct Numerics {
     #[serde(default = "default_true")]
     pub clamp_negative_pressure: bool,
     /// Speed [m/s] above which the run is declared diverged. Default: c0 (a flow faster
-    /// than the artificial sound speed has left the weakly compressible regime).
+    /// than the artificial sound speed has left the weakly compressible regime); in a
+    /// mixture each particle's own sound speed, c0 sqrt(rho0 / its rest density).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_speed: Option<f64>,
 }

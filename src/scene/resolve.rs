@@ -303,6 +303,7 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
         gravity_ramp: scene.gravity.ramp_time,
         cfl: num.cfl,
         max_speed,
+        max_speed_scales: num.max_speed.is_none() && scene.mixture.is_some(),
         domain_min: d.min,
         domain_max: dmax,
         periodic: d.periodic,

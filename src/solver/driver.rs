@@ -168,8 +168,10 @@ fn diverged(res: &Resolved, step: u64, t: f64, f: Failure, r: &super::Reduction)
     let what = match f.cause {
         FailureCause::NonFinite => "has a NaN or infinite position, velocity or acceleration".to_string(),
         FailureCause::TooFast => format!(
-            "moves faster than the limit {:.3} m/s (numerics.max_speed, default the sound speed); fastest speed {:.3} m/s",
-            p.max_speed, r.speed_max
+            "moves faster than the limit {:.3} m/s (numerics.max_speed, default the {}sound speed); fastest speed {:.3} m/s",
+            p.max_speed,
+            if p.max_speed_scales { "heaviest phase's, scaled by sqrt(rho0/rho) for lighter particles: the particle's own " } else { "" },
+            r.speed_max
         ),
         FailureCause::LeftDomain => "passed through a wall and left the domain".to_string(),
     };

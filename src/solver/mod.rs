@@ -57,4 +57,35 @@ pub trait Backend {
     fn frame(&mut self, t: f64, step: u64) -> Result<ParticleFrame>;
     /// The wall particles with their current pressure, ordered by id.
     fn boundary(&mut self) -> Result<ParticleFrame>;
+    /// Takes `steps` more steps from time `t` with each pass timed, and returns the mean
+    /// cost of each pass per step; None where the backend cannot time its passes. The
+    /// state advances (call it after the run).
+    fn profile(&mut self, _t: f64, _steps: u32) -> Result<Option<PassCosts>> {
+        Ok(None)
+    }
+}
+
+/// Mean cost of each pass per step, in step order.
+#[derive(Clone, Debug)]
+pub struct PassCosts {
+    /// How the passes were timed (GPU timestamps or wall clock).
+    pub clock: String,
+    /// Steps measured.
+    pub steps: u32,
+    /// (pass, seconds per step).
+    pub passes: Vec<(String, f64)>,
+}
+
+impl PassCosts {
+    /// A table: pass, ms per step, share of the measured total.
+    pub fn table(&self) -> String {
+        let total: f64 = self.passes.iter().map(|(_, s)| s).sum();
+        let mut out = format!("per-pass cost, mean of {} steps ({}):\n", self.steps, self.clock);
+        out.push_str(&format!("  {:<22} {:>10} {:>7}\n", "pass", "ms/step", "share"));
+        for (name, s) in &self.passes {
+            out.push_str(&format!("  {name:<22} {:>10.4} {:>6.1}%\n", s * 1e3, 100.0 * s / total.max(1e-300)));
+        }
+        out.push_str(&format!("  {:<22} {:>10.4}\n", "total", total * 1e3));
+        out
+    }
 }

@@ -64,6 +64,9 @@ pub struct ThesisSolver {
     /// rho_r as phi, and V = m / rho, for the shared reduction.
     phi: Vec<f64>,
     volume: Vec<f64>,
+    /// The box's wall lattice, recorded as the boundary geometry only (the seed's faces are
+    /// if-statements, not particles).
+    wall_pos: Vec<[f64; 3]>,
 }
 
 impl ThesisSolver {
@@ -97,6 +100,7 @@ impl ThesisSolver {
             ids: (0..n as u32).collect(),
             phi: res.fluid_phi.clone(),
             volume: vec![0.0; n],
+            wall_pos: res.wall_pos.clone(),
             t: 0.0,
             params,
         };
@@ -331,17 +335,19 @@ impl Backend for ThesisSolver {
     }
 
     fn boundary(&mut self) -> Result<ParticleFrame> {
-        // The seed's box has no boundary particles: its faces are if-statements.
+        // The box's geometry, as the powder formulation's wall lattice (pressure 0: the
+        // seed's faces take no part in the sums).
+        let nw = self.wall_pos.len();
         Ok(ParticleFrame {
             t: 0.0,
             step: 0,
-            id: vec![],
-            position: vec![],
-            velocity: vec![],
-            density: vec![],
-            pressure: vec![],
-            phi: vec![],
-            phase: vec![],
+            id: (0..nw as u32).collect(),
+            position: self.wall_pos.iter().map(|x| x.map(|c| c as f32)).collect(),
+            velocity: vec![[0.0; 3]; nw],
+            density: vec![self.params.rho0 as f32; nw],
+            pressure: vec![0.0; nw],
+            phi: vec![1.0; nw],
+            phase: vec![0; nw],
         })
     }
 }

@@ -22,12 +22,38 @@ pub mod wall_pressure;
 
 use self::forces::{FluidView, WallView};
 use self::neighbors::{CellIndex, Coords, NeighborLists, sort_by_cell};
-use super::{Advance, Backend, BackendInfo, Failure, Reduction};
+use super::{Advance, Backend, BackendInfo, Failure, PassCosts, Reduction};
 use crate::Result;
 use crate::model::Params;
 use crate::record::ParticleFrame;
 use crate::scene::Resolved;
 use rayon::prelude::*;
+
+/// Wall-clock time per pass, summed over profiled steps (off: one branch per pass).
+#[derive(Default)]
+struct PassClock {
+    last: Option<std::time::Instant>,
+    totals: Vec<(&'static str, f64)>,
+}
+
+impl PassClock {
+    fn start(&mut self, on: bool) {
+        self.last = on.then(std::time::Instant::now);
+    }
+
+    /// Charges the time since the last mark to `name`.
+    fn mark(&mut self, name: &'static str) {
+        if let Some(last) = self.last {
+            let now = std::time::Instant::now();
+            let dt = (now - last).as_secs_f64();
+            match self.totals.iter_mut().find(|(n, _)| *n == name) {
+                Some((_, s)) => *s += dt,
+                None => self.totals.push((name, dt)),
+            }
+            self.last = Some(now);
+        }
+    }
+}
 
 /// Fluid and wall state in f64. Fluid arrays are kept sorted by cell key.
 pub struct CpuSolver {
@@ -72,6 +98,9 @@ pub struct CpuSolver {
     wall_rho: Vec<f64>,
     wall_vel: Vec<[f64; 3]>,
     wall_phi: Vec<f64>,
+    /// Per-pass timing, when profiling.
+    clock: PassClock,
+    profiling: bool,
 }
 
 impl CpuSolver {
@@ -119,6 +148,8 @@ impl CpuSolver {
             wall_rho: vec![0.0; nw],
             wall_vel: vec![[0.0; 3]; nw],
             wall_phi: vec![1.0; nw],
+            clock: PassClock::default(),
+            profiling: false,
         };
         s.evaluate();
         s
@@ -186,6 +217,7 @@ impl CpuSolver {
         for (i, &id) in self.id.iter().enumerate() {
             self.order[id as usize] = i as u32;
         }
+        self.clock.mark("sort_reorder");
 
         density::density(
             prm,
@@ -203,6 +235,7 @@ impl CpuSolver {
             &mut self.p,
             &mut self.lists,
         );
+        self.clock.mark("density");
         wall_pressure::wall_pressure(
             prm,
             &self.wall_pos,
@@ -218,21 +251,27 @@ impl CpuSolver {
             &mut self.wall_vel,
             &mut self.wall_phi,
         );
+        self.clock.mark("wall_pressure");
         let fluid =
             FluidView { pos: &self.pos, vel: &self.vel, volume: &self.volume, rho: &self.rho, p: &self.p, phi: &self.phi };
         let wall = WallView { pos: &self.wall_pos, vel: &self.wall_vel, rho: &self.wall_rho, p: &self.wall_p };
         forces::forces(prm, &fluid, &wall, &self.lists, &mut self.acc);
+        self.clock.mark("forces");
         // The mixture's passes, each only when the scene asks for its term.
         let Some(mix) = &prm.mixture else { return };
         if mix.mixing {
             fick_mixing::fick_mixing(prm, &self.volume, &self.phi, &self.lists, &mut self.dphi);
+            self.clock.mark("fick_mixing");
         }
         if mix.coupling {
             dutykh_coupling::dutykh_coupling(prm, &fluid, &wall, &self.wall_phi, &self.lists, &mut self.acc);
+            self.clock.mark("dutykh_coupling");
         }
         if mix.log_laplacian {
             log_laplacian::log_laplacian(prm, &fluid, &self.lists, &mut self.alpha);
+            self.clock.mark("log_laplacian");
             log_laplacian::log_laplacian_force(prm, &fluid, &self.alpha, &self.lists, &mut self.acc);
+            self.clock.mark("log_laplacian_force");
         }
     }
 
@@ -240,7 +279,9 @@ impl CpuSolver {
     /// encodes the same): reduce -> dt -> kick_drift -> cell_keys/sort/reorder ->
     /// density -> wall_pressure -> forces -> kick. Returns the dt taken, or the failure.
     pub fn step(&mut self, remaining: f64) -> std::result::Result<f64, Failure> {
+        self.clock.start(self.profiling);
         let r = self.reduce_state();
+        self.clock.mark("reduce");
         if let Some((particle, cause)) = r.bad {
             return Err(Failure { particle, cause, steps_before: 0 });
         }
@@ -253,12 +294,14 @@ impl CpuSolver {
         if mixing {
             integrate::mix(dt, &mut self.phi, &self.dphi);
         }
+        self.clock.mark("kick_drift");
         self.t += dt;
         self.evaluate();
         integrate::kick(dt, &mut self.vel, &self.acc);
         if mixing {
             integrate::mix(dt, &mut self.phi, &self.dphi);
         }
+        self.clock.mark("kick");
         Ok(dt)
     }
 
@@ -319,6 +362,24 @@ impl Backend for CpuSolver {
 
     fn reduce(&mut self) -> Result<Reduction> {
         Ok(self.reduce_state())
+    }
+
+    fn profile(&mut self, t: f64, steps: u32) -> Result<Option<PassCosts>> {
+        self.t = t;
+        self.profiling = true;
+        self.clock.totals.clear();
+        let mut taken = 0;
+        for _ in 0..steps {
+            match self.step(1.0e30) {
+                Ok(dt) if dt > 0.0 => taken += 1,
+                _ => break,
+            }
+        }
+        self.profiling = false;
+        self.clock.last = None;
+        let n = taken.max(1) as f64;
+        let costs = self.clock.totals.iter().map(|(name, s)| (name.to_string(), s / n)).collect();
+        Ok(Some(PassCosts { clock: "wall clock".into(), steps: taken, passes: costs }))
     }
 
     fn frame(&mut self, t: f64, step: u64) -> Result<ParticleFrame> {

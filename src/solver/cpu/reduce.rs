@@ -58,7 +58,7 @@ pub fn reduce(params: &Params, fl: &ReduceView, ids: &[u32], order: &[u32]) -> R
         let finite = x.iter().chain(&v).chain(&a).all(|c| c.is_finite()) && phi.is_finite();
         let cause = if !finite {
             Some(FailureCause::NonFinite)
-        } else if speed > params.max_speed {
+        } else if speed > params.speed_limit(phi) {
             Some(FailureCause::TooFast)
         } else if (0..3).any(|ax| {
             !params.periodic[ax]

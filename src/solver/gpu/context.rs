@@ -46,6 +46,8 @@ pub struct GpuContext {
     pub queue: wgpu::Queue,
     pub adapter_info: wgpu::AdapterInfo,
     pub limits: wgpu::Limits,
+    /// The device can write GPU timestamps in compute passes (per-pass cost).
+    pub timestamps: bool,
     errors: Arc<Mutex<ErrorSink>>,
 }
 
@@ -92,7 +94,7 @@ fn one_line(s: &str) -> String {
 impl GpuContext {
     /// Open the adapter chosen by the environment (`WGPU_BACKEND`, `WGPU_ADAPTER_NAME`,
     /// `WGPU_POWER_PREF`; high performance by default) and create a device with the adapter's
-    /// own limits and no optional features. Never panics.
+    /// own limits and, where the adapter has it, timestamp queries. Never panics.
     pub fn new() -> Result<GpuContext> {
         // Vulkan, Metal, DX12 (or WGPU_BACKEND): the GL fallback is neither WebGPU-compliant
         // nor bit-exact, so it is only used when asked for by name.
@@ -102,9 +104,11 @@ impl GpuContext {
         let adapter = pollster::block_on(pick_adapter(&instance))?;
         let adapter_info = adapter.get_info();
         let limits = adapter.limits();
+        // Timestamp queries only measure; asking for them changes no result.
+        let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("powder"),
-            required_features: wgpu::Features::empty(),
+            required_features: features,
             required_limits: limits.clone(),
             experimental_features: wgpu::ExperimentalFeatures::disabled(),
             memory_hints: wgpu::MemoryHints::Performance,
@@ -135,6 +139,7 @@ impl GpuContext {
             queue,
             adapter_info,
             limits,
+            timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),
             errors,
         })
     }

@@ -56,6 +56,8 @@ pub struct GpuParams {
     pub floor: f32,
     pub lap_scale: f32,
     pub mix_coef: f32,
+    pub max_speed_scales: u32,
+    pub pad: [u32; 3],
 }
 
 fn v4(a: [f64; 3]) -> [f32; 4] {
@@ -130,6 +132,8 @@ impl GpuParams {
             floor: p.floor as f32,
             lap_scale: (1.0 / f_l) as f32,
             mix_coef: mf(&|m| 2.0 * m.kappa / (p.volume0 * f_l)),
+            max_speed_scales: p.max_speed_scales as u32,
+            pad: [0; 3],
         }
     }
 }

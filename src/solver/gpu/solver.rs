@@ -12,7 +12,7 @@ use crate::model::Params;
 use crate::record::ParticleFrame;
 use crate::scene::Resolved;
 use crate::solver::cpu::neighbors::{CellTable, cell_ranges, sort_permutation};
-use crate::solver::{Advance, Backend, BackendInfo, Failure, FailureCause, Reduction};
+use crate::solver::{Advance, Backend, BackendInfo, Failure, FailureCause, PassCosts, Reduction};
 use crate::{Error, Result};
 
 const WG: u32 = 64;
@@ -31,6 +31,29 @@ impl Pass {
         cp.set_pipeline(&self.pipeline);
         cp.set_bind_group(0, &self.bind, &[]);
         dispatch_1d(cp, self.items, self.workgroup);
+    }
+}
+
+/// GPU timestamps around each pass of profiled steps: pass k writes queries 2k and 2k + 1.
+struct Timer {
+    queries: wgpu::QuerySet,
+    names: Vec<&'static str>,
+    capacity: u32,
+}
+
+impl Timer {
+    /// The timestamp writes for the next pass, named `name`.
+    fn next(&mut self, name: &'static str) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
+        let k = self.names.len() as u32;
+        if 2 * k + 1 >= self.capacity {
+            return None;
+        }
+        self.names.push(name);
+        Some(wgpu::ComputePassTimestampWrites {
+            query_set: &self.queries,
+            beginning_of_pass_write_index: Some(2 * k),
+            end_of_pass_write_index: Some(2 * k + 1),
+        })
     }
 }
 
@@ -255,7 +278,7 @@ impl GpuSolver {
             finish_diag,
         };
         let mut enc = solver.encoder();
-        solver.encode_evaluate(&mut enc);
+        solver.encode_evaluate(&mut enc, &mut None);
         solver.submit(enc)?;
         Ok(solver)
     }
@@ -292,49 +315,106 @@ impl GpuSolver {
         }
     }
 
-    /// Neighbour search, density, wall pressure and forces (CpuSolver::evaluate).
-    fn encode_evaluate(&self, enc: &mut wgpu::CommandEncoder) {
-        {
-            let mut cp = enc.begin_compute_pass(&Default::default());
-            self.cell_keys.record(&mut cp);
+    /// Records `passes` into one compute pass, or, when timing, each into its own pass with
+    /// timestamps (the split changes no result: passes only add barriers).
+    fn record(&self, enc: &mut wgpu::CommandEncoder, passes: &[(&'static str, &Pass)], timer: &mut Option<&mut Timer>) {
+        match timer {
+            None => {
+                let mut cp = enc.begin_compute_pass(&Default::default());
+                for (_, p) in passes {
+                    p.record(&mut cp);
+                }
+            }
+            Some(t) => {
+                for (name, p) in passes {
+                    let desc = wgpu::ComputePassDescriptor { label: Some(name), timestamp_writes: t.next(name) };
+                    let mut cp = enc.begin_compute_pass(&desc);
+                    p.record(&mut cp);
+                }
+            }
         }
-        self.sorter.encode(enc);
-        {
-            let mut cp = enc.begin_compute_pass(&Default::default());
-            self.reorder.record(&mut cp);
-        }
+    }
+
+    /// Neighbour search, density, wall pressure and forces (CpuSolver::evaluate), and the
+    /// mixture passes the scene asks for.
+    fn encode_evaluate(&self, enc: &mut wgpu::CommandEncoder, timer: &mut Option<&mut Timer>) {
+        self.record(enc, &[("cell_keys", &self.cell_keys)], timer);
+        let ts = timer.as_mut().and_then(|t| t.next("radix_sort"));
+        self.sorter.encode_timed(enc, ts);
+        self.record(enc, &[("reorder", &self.reorder)], timer);
         enc.copy_buffer_to_buffer(&self.pos_tmp, 0, &self.pos, 0, self.pos.size());
         enc.copy_buffer_to_buffer(&self.vel_tmp, 0, &self.vel, 0, self.vel.size());
         enc.copy_buffer_to_buffer(&self.ids_tmp, 0, &self.ids, 0, self.ids.size());
         enc.clear_buffer(&self.cells, 0, None);
-        let mut cp = enc.begin_compute_pass(&Default::default());
-        self.cell_ranges.record(&mut cp);
-        self.density.record(&mut cp);
-        self.wall_pressure.record(&mut cp);
-        self.forces.record(&mut cp);
+        let mut passes: Vec<(&'static str, &Pass)> = vec![
+            ("cell_ranges", &self.cell_ranges),
+            ("density", &self.density),
+            ("wall_pressure", &self.wall_pressure),
+            ("forces", &self.forces),
+        ];
         if let Some(p) = &self.fick_mixing {
-            p.record(&mut cp);
+            passes.push(("fick_mixing", p));
         }
         if let Some(p) = &self.dutykh_coupling {
-            p.record(&mut cp);
+            passes.push(("dutykh_coupling", p));
         }
         if let Some((lap, force)) = &self.log_laplacian {
-            lap.record(&mut cp);
-            force.record(&mut cp);
+            passes.push(("log_laplacian", lap));
+            passes.push(("log_laplacian_force", force));
         }
+        self.record(enc, &passes, timer);
     }
 
     /// One kick-drift-kick step, dt chosen on the GPU (CpuSolver::step).
-    fn encode_step(&self, enc: &mut wgpu::CommandEncoder) {
-        {
-            let mut cp = enc.begin_compute_pass(&Default::default());
-            self.reduce_partials.record(&mut cp);
-            self.finish_step.record(&mut cp);
-            self.kick_drift.record(&mut cp);
+    fn encode_step(&self, enc: &mut wgpu::CommandEncoder, timer: &mut Option<&mut Timer>) {
+        let first =
+            [("reduce_partials", &self.reduce_partials), ("finish_step", &self.finish_step), ("kick_drift", &self.kick_drift)];
+        self.record(enc, &first, timer);
+        self.encode_evaluate(enc, timer);
+        self.record(enc, &[("kick", &self.kick)], timer);
+    }
+
+    /// Takes `steps` steps with a GPU timestamp around every pass and returns each pass's
+    /// mean time per step [s], in step order. None when the adapter has no timestamp
+    /// queries. The steps are real: the state advances.
+    fn profile_passes(&mut self, t: f64, steps: u32) -> Result<Option<PassCosts>> {
+        if !self.ctx.timestamps || steps == 0 {
+            return Ok(None);
         }
-        self.encode_evaluate(enc);
-        let mut cp = enc.begin_compute_pass(&Default::default());
-        self.kick.record(&mut cp);
+        let per_step = 20u32;
+        let capacity = (2 * per_step * steps).min(4096);
+        let queries = self.ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("pass timestamps"),
+            ty: wgpu::QueryType::Timestamp,
+            count: capacity,
+        });
+        let mut timer = Timer { queries, names: Vec::new(), capacity };
+        let start = GpuClock { remaining: 1.0e30, t0: t as f32, ..Default::default() };
+        self.ctx.queue.write_buffer(&self.clock, 0, bytemuck::bytes_of(&start));
+        let mut enc = self.encoder();
+        for _ in 0..steps {
+            self.encode_step(&mut enc, &mut Some(&mut timer));
+        }
+        let used = 2 * timer.names.len() as u64;
+        let resolve = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("timestamps"),
+            size: used.max(1) * 8,
+            usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        enc.resolve_query_set(&timer.queries, 0..used as u32, &resolve, 0);
+        self.submit(enc)?;
+        let ticks: Vec<u64> = self.ctx.read_buffer::<u64>(&resolve, 0, used as usize)?;
+        let period = self.ctx.queue.get_timestamp_period() as f64 * 1e-9;
+        let mut out: Vec<(String, f64)> = Vec::new();
+        for (k, name) in timer.names.iter().enumerate() {
+            let dt = ticks[2 * k + 1].saturating_sub(ticks[2 * k]) as f64 * period / steps as f64;
+            match out.iter_mut().find(|(n, _)| n == name) {
+                Some((_, s)) => *s += dt,
+                None => out.push((name.to_string(), dt)),
+            }
+        }
+        Ok(Some(PassCosts { clock: format!("GPU timestamps, {}", self.ctx.adapter_info.name), steps, passes: out }))
     }
 
     fn read_vec4(&self, buf: &wgpu::Buffer, n: u32) -> Result<Vec<[f32; 4]>> {
@@ -382,7 +462,7 @@ impl Backend for GpuSolver {
         self.ctx.queue.write_buffer(&self.clock, 0, bytemuck::bytes_of(&start));
         let mut enc = self.encoder();
         for _ in 0..max_steps {
-            self.encode_step(&mut enc);
+            self.encode_step(&mut enc, &mut None);
         }
         self.submit(enc)?;
         let c: GpuClock = self.ctx.read_buffer::<GpuClock>(&self.clock, 0, 1)?[0];
@@ -398,6 +478,10 @@ impl Backend for GpuSolver {
             reached: c.remaining <= 0.0,
             failure,
         })
+    }
+
+    fn profile(&mut self, t: f64, steps: u32) -> Result<Option<PassCosts>> {
+        self.profile_passes(t, steps)
     }
 
     fn reduce(&mut self) -> Result<Reduction> {

@@ -211,13 +211,18 @@ impl RadixSorter {
     /// of the element placed there (stable: equal keys keep original order) and
     /// [`sorted_keys`](Self::sorted_keys) holds the keys in sorted order.
     pub fn encode(&self, encoder: &mut wgpu::CommandEncoder) {
+        self.encode_timed(encoder, None);
+    }
+
+    /// [`RadixSorter::encode`], with GPU timestamps written at the start and end of the sort.
+    pub fn encode_timed(&self, encoder: &mut wgpu::CommandEncoder, timestamps: Option<wgpu::ComputePassTimestampWrites>) {
         let (Some(scan_blocks_bg), Some(scan_sums_bg)) = (&self.scan_blocks_bg, &self.scan_sums_bg)
         else {
             return; // n == 0
         };
         let mut cpass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("radix sort"),
-            timestamp_writes: None,
+            timestamp_writes: timestamps,
         });
         let blocks_items = self.num_blocks * BLOCK;
         for p in &self.passes {
