@@ -306,3 +306,22 @@ fn check_clean_run(text: &str, dir: &std::path::Path, ratio: f64, phi: f64) {
     assert!(lo >= -1e-12 && hi <= 1.0 + 1e-12, "ratio {ratio}, phi {phi}: phi left [0, 1]: [{lo}, {hi}]");
     assert!(dm <= 1e-12 && ds <= 1e-12, "ratio {ratio}, phi {phi}: mass drift {dm:.2e}, snow {ds:.2e}");
 }
+
+/// The bundled powder cloud (slope, runout, still air) starts cleanly: its first 2 ms (about
+/// 140 steps at the air's sound speed) on the CPU keep phi in [0, 1] and both phases' mass.
+#[test]
+fn powder_cloud_example_starts_cleanly() {
+    let text = std::fs::read_to_string(repo().join("examples/powder_cloud.toml")).unwrap();
+    let ov = Overrides { until: Some(0.002), frame_every: Some(0.002), ..Default::default() };
+    let res = resolve(&text, &ov);
+    let dir = tempfile::tempdir().unwrap();
+    let log = run_to_log(Which::Cpu, &res, &text, dir.path(), "cloud");
+    let d = log.diagnostics().unwrap();
+    let (first, last) = (&d[0], d.last().unwrap());
+    assert!((last.t - 0.002).abs() < 1e-12);
+    let rel = |a: f64, b: f64| (a - b).abs() / b;
+    assert!(rel(last.snow_mass.unwrap(), first.snow_mass.unwrap()) < 1e-12);
+    assert!(rel(last.air_mass.unwrap(), first.air_mass.unwrap()) < 1e-12);
+    assert!(last.phi_min.unwrap() >= 0.0 && last.phi_max.unwrap() <= 1.0);
+    eprintln!("powder_cloud: {} fluid particles, {} steps to 2 ms, dt {:.2e} s", res.fluid_particles, last.step, last.dt);
+}

@@ -293,10 +293,10 @@ fn validate(schema: &Value, v: &Value) -> Result<(), String> {
             }
             other => return Err(format!("unexpected type {other}")),
         }
-        if let Some(min) = p.get("minimum").and_then(Value::as_f64) {
-            if x.as_f64().unwrap() < min {
-                return Err(format!("{k} = {x} below minimum {min}"));
-            }
+        if let Some(min) = p.get("minimum").and_then(Value::as_f64)
+            && x.as_f64().unwrap() < min
+        {
+            return Err(format!("{k} = {x} below minimum {min}"));
         }
     }
     Ok(())
@@ -310,7 +310,8 @@ fn diagnostics_messages_match_the_schema() {
         "https://json-schema.org/draft/2020-12/schema"
     );
     assert_eq!(schema["additionalProperties"], false);
-    // The schema lists exactly the struct's fields, all required.
+    // The schema lists exactly the struct's fields: the single-phase ones required, the
+    // mixture ones all present together (dependentRequired) or all absent.
     let props: Vec<&String> = schema["properties"].as_object().unwrap().keys().collect();
     let required: Vec<&str> = schema["required"]
         .as_array()
@@ -320,13 +321,30 @@ fn diagnostics_messages_match_the_schema() {
         .collect();
     let sample = serde_json::to_value(diag(1, 1e-3)).unwrap();
     let fields: Vec<&String> = sample.as_object().unwrap().keys().collect();
-    assert_eq!(props, fields);
     let mut sorted_required = required.clone();
     sorted_required.sort();
     assert_eq!(
         sorted_required,
         fields.iter().map(|s| s.as_str()).collect::<Vec<_>>()
     );
+    let mut mixture = diag(1, 1e-3);
+    let mix_cols = powder::solver::diagnostics::MIXTURE_COLUMNS;
+    mixture.snow_mass = Some(1.0);
+    mixture.air_mass = Some(0.5);
+    mixture.mixing_volume = Some(0.1);
+    mixture.core_front = Some(0.2);
+    mixture.cloud_front = Some(0.3);
+    mixture.cloud_height = Some(0.05);
+    mixture.phi_min = Some(0.0);
+    mixture.phi_max = Some(1.0);
+    let full = serde_json::to_value(&mixture).unwrap();
+    let all: Vec<&String> = full.as_object().unwrap().keys().collect();
+    assert_eq!(props, all, "schema properties vs struct fields");
+    let dependent: Vec<&str> = std::iter::once("snow_mass")
+        .chain(schema["dependentRequired"]["snow_mass"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()))
+        .collect();
+    assert_eq!(dependent, mix_cols, "dependentRequired lists the mixture fields in column order");
+    validate(&schema, &full).unwrap();
 
     let dir = tmp();
     let path = dir.path().join("run.mcap");
@@ -397,7 +415,7 @@ fn truncated_logs_yield_every_complete_message_before_the_cut() {
             .enumerate()
             .filter(|(_, (size, _))| *size as usize <= cut)
             .map(|(k, (_, nd))| (k + 1, *nd))
-            .last()
+            .next_back()
             .unwrap_or((0, 0));
         assert!(
             frames.len() >= want_frames,

@@ -138,6 +138,29 @@ pub fn tolerance(name: &str, values: &[f64], sc: &Scales) -> Tolerance {
                  any physical change of the front"
             ),
         ),
+        "snow_mass" | "air_mass" => (
+            1e-5,
+            0.0,
+            "Fick mixing exchanges mass between particles in antisymmetric pairs, so each \
+             phase's mass is conserved to rounding; the f32 sums are good to log2(N) 2^-24, \
+             f32 vs f64 measured 1e-7"
+                .to_string(),
+        ),
+        "core_front" | "cloud_front" | "cloud_height" => (
+            0.0,
+            0.1 * dx,
+            format!(
+                "a front or top is one particle's coordinate, like front_position: a tenth of \
+                 the particle spacing (dx = {dx:.4e} m)"
+            ),
+        ),
+        "phi_min" | "phi_max" => (
+            0.0,
+            1e-4,
+            "phi is in [0, 1] and its extremes follow single particles; 1e-4, far above f32 \
+             rounding of the mixing (1e-7) and below any visible over/undershoot"
+                .to_string(),
+        ),
         "dt" => (
             1e-3,
             0.0,

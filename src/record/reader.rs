@@ -678,10 +678,10 @@ impl LogReader {
         let mut out = Vec::new();
         if !ids.is_empty() {
             for c in &self.chunks {
-                if let Some(counts) = &c.counts {
-                    if !counts.keys().any(|k| ids.contains(k)) {
-                        continue;
-                    }
+                if let Some(counts) = &c.counts
+                    && !counts.keys().any(|k| ids.contains(k))
+                {
+                    continue;
                 }
                 if window.is_some_and(|(a, b)| c.end_ns < a || c.start_ns > b) {
                     continue;
@@ -690,14 +690,15 @@ impl LogReader {
                 cost.bytes += c.length;
                 let mut mine = Vec::new();
                 let result = for_each_record(&self.map, c, |r| {
-                    if let Record::Message { header, data } = r {
-                        if ids.contains(&header.channel_id) && inside(header.log_time) {
-                            mine.push(RawMessage {
-                                log_time: header.log_time,
-                                sequence: header.sequence,
-                                data: if keep_data { data.into_owned() } else { Vec::new() },
-                            });
-                        }
+                    if let Record::Message { header, data } = r
+                        && ids.contains(&header.channel_id)
+                        && inside(header.log_time)
+                    {
+                        mine.push(RawMessage {
+                            log_time: header.log_time,
+                            sequence: header.sequence,
+                            data: if keep_data { data.into_owned() } else { Vec::new() },
+                        });
                     }
                 });
                 match result {
@@ -918,9 +919,7 @@ fn for_each_record(
         Ok(_) => return Err("not a chunk".into()),
         Err(e) => return Err(mcap_reason(&e)),
     };
-    let limit = (header.compressed_size.saturating_mul(MAX_CHUNK_RATIO))
-        .max(MIN_CHUNK_LIMIT)
-        .min(MAX_CHUNK_BYTES);
+    let limit = (header.compressed_size.saturating_mul(MAX_CHUNK_RATIO)).clamp(MIN_CHUNK_LIMIT, MAX_CHUNK_BYTES);
     if header.uncompressed_size > limit {
         return Err(format!(
             "implausible uncompressed size {} for {} compressed bytes",

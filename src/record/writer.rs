@@ -242,13 +242,13 @@ impl LogWriter {
     pub fn write_diagnostics(&mut self, d: &Diagnostics) -> Result<()> {
         let value = serde_json::to_value(d)
             .map_err(|e| Error::Internal(format!("cannot serialise diagnostics: {e}")))?;
-        if let serde_json::Value::Object(map) = &value {
-            if let Some((k, _)) = map.iter().find(|(_, v)| v.is_null()) {
-                return Err(Error::Diverged(format!(
-                    "diagnostic {k} is not finite at step {} (t = {} s); not written to the log",
-                    d.step, d.t
-                )));
-            }
+        if let serde_json::Value::Object(map) = &value
+            && let Some((k, _)) = map.iter().find(|(_, v)| v.is_null())
+        {
+            return Err(Error::Diverged(format!(
+                "diagnostic {k} is not finite at step {} (t = {} s); not written to the log",
+                d.step, d.t
+            )));
         }
         // Serialise the struct itself (not the Value) to keep its field order.
         let data = serde_json::to_vec(d)

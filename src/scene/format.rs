@@ -223,7 +223,8 @@ pub enum Formulation {
     /// The seed thesis's own algorithm (its chapter 4), for comparison: Mueller et al. (2003)
     /// poly6/spiky/viscosity kernels, mass-summation density with its reference-density
     /// correction, kernel-Laplacian diffusion, a fixed step, semi-implicit Euler and a box
-    /// whose walls stop particles (no-slip on the floor). CPU backend only.
+    /// whose walls stop particles (no-slip on the floor). CPU backend only; it does not use
+    /// `artificial_viscosity` or `walls.slip`, which the seed's algorithm does not have.
     Thesis,
 }
 

@@ -56,6 +56,8 @@ impl Resolved {
 /// Largest number of grid cells we allocate tables for.
 const MAX_CELLS: u64 = 1 << 26;
 
+/// Axes are indexed together across several arrays, hence index loops.
+#[allow(clippy::needless_range_loop)]
 pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
     let mut scene = scene.clone();
     if let Some(n) = ov.particles {

@@ -19,6 +19,10 @@
 //!    outside is put back on the face; on the floor (the face gravity points at) its
 //!    velocity is zeroed (the seed's no-slip), on the other faces its normal velocity.
 //!
+//! Of this project's numerics it takes the sound speed (k = c0^2), the Tait exponent, the
+//! clamp, h (the support is 2h) and the fixed step; `artificial_viscosity`, the kernel choice
+//! and the walls' slip condition are not part of the seed's algorithm and are not used.
+//!
 //! Where the seed's listing and its equations differ, the equations are followed: the
 //! listing's sign of the (grad v) grad rho term is the opposite of its equation 3.3.3.3,
 //! and its density change omits the rho_i factor of its section 3.3.3.2. The non-difference

@@ -225,7 +225,7 @@ impl GpuContext {
             return Ok(Vec::new());
         }
         let copy_size = bytes.div_ceil(wgpu::COPY_BUFFER_ALIGNMENT) * wgpu::COPY_BUFFER_ALIGNMENT;
-        if offset_bytes % wgpu::COPY_BUFFER_ALIGNMENT != 0 || offset_bytes + copy_size > buf.size()
+        if !offset_bytes.is_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT) || offset_bytes + copy_size > buf.size()
         {
             return Err(Error::Internal(format!(
                 "read_buffer: {bytes} bytes at offset {offset_bytes} do not fit a {}-byte buffer \
