@@ -74,8 +74,9 @@ fn ci_scenes() -> Vec<CiScene> {
     let names: Vec<&str> = v.iter().map(|s| s.name.as_str()).collect();
     assert_eq!(
         names,
-        ["dam_break", "hydrostatic", "inclined_slide", "poiseuille"],
-        "every bundled example has a golden"
+        ["dam_break", "hydrostatic", "inclined_slide", "poiseuille", "lock_exchange"],
+        "the single-phase examples and the lock exchange (the mixture) have goldens; the thesis \
+         scenes and the powder cloud are run by tests/thesis_scenes.rs and tests/mixture.rs"
     );
     v
 }
