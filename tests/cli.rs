@@ -53,7 +53,7 @@ fn malformed_scenes_are_rejected_with_one_line() {
     assert_rejected(&mix.replace("[mixture]", "[material]\ndensity = 500.0\n[mixture]"), "remove [material]");
     assert_rejected(&mix.replace("ambient_air = true", "ambient_air = true\ncloud = true"), "unknown field `cloud`");
     assert_rejected(
-        &scene_text("thesis_fig501.toml", &[("spacing = 0.01", "spacing = 0.01\n[numerics]\ntime_step = 1e-4")]),
+        &scene_text("thesis_fig501.toml", &[("artificial_viscosity = 0.02", "artificial_viscosity = 0.02\ntime_step = 1e-4")]),
         "numerics.time_step: a fixed step is only for formulation = \"thesis\"",
     );
 }
