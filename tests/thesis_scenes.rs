@@ -29,7 +29,7 @@ fn run(name: &str, formulation: Formulation, dir: &std::path::Path) -> LogReader
 
 /// Bounds. Powder formulation (GPU, f32): total mass to 1e-6 (f32 sums), phi to 1e-6 of its
 /// value (a uniform field has zero difference-form Laplacian; only rounding moves it). Thesis
-/// formulation: phi must spread by more than 1e-3 (measured: 0.01-0.3 after 0.1 s), the
+/// formulation: phi must spread by more than 1e-3 (measured: 0.14-0.37 after 0.1 s), the
 /// surface artefact that its conclusion reports as an over-expanding cloud.
 #[test]
 fn thesis_scenes_run_in_both_formulations() {
