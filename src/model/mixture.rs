@@ -120,11 +120,6 @@ impl MixtureParams {
         let nu = |phi: f64| self.viscosity(phi) / self.density(phi);
         nu(lo).max(nu(hi))
     }
-
-    /// Whether any term needs the per-particle mixture passes at all.
-    pub fn any_term(&self) -> bool {
-        self.mixing || self.coupling || self.log_laplacian
-    }
 }
 
 #[cfg(test)]

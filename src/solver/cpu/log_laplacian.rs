@@ -20,17 +20,18 @@ use rayon::prelude::*;
 pub fn log_laplacian(params: &Params, fluid: &FluidView, lists: &NeighborLists, alpha: &mut [f64]) {
     let eta2 = 0.01 * params.h * params.h;
     let coef = 2.0 / params.laplacian_factor;
+    // log rho once per particle, not once per pair.
+    let log_rho: Vec<f64> = fluid.phi.par_iter().map(|&phi| params.rest_density(phi).ln()).collect();
     alpha.par_chunks_mut(CHUNK).zip(&lists.chunks).enumerate().for_each(|(c, (out, list))| {
         for (k, o) in out.iter_mut().enumerate() {
             let i = c * CHUNK + k;
-            let li = params.rest_density(fluid.phi[i]).ln();
+            let li = log_rho[i];
             let fl = &list.fluid;
             let mut s = 0.0;
             for n in fl.range(k) {
                 let j = fl.j[n] as usize;
                 let r = fl.r[n];
-                let lj = params.rest_density(fluid.phi[j]).ln();
-                s += fluid.volume[j] * (li - lj) * (r * fl.dw[n]) / (r * r + eta2);
+                s += fluid.volume[j] * (li - log_rho[j]) * (r * fl.dw[n]) / (r * r + eta2);
             }
             *o = coef * s;
         }
