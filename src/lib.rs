@@ -12,6 +12,7 @@ pub mod inspect;
 pub mod model;
 pub mod record;
 pub mod render;
+pub mod replay;
 pub mod scene;
 pub mod solver;
 

@@ -170,3 +170,79 @@ fn sigint_finishes_the_log() {
     assert_eq!(log.metadata("powder.outcome").unwrap()["status"], "interrupted");
     assert!(log.diagnostics().unwrap().len() >= 2);
 }
+
+/// One line on stderr, exit 2, no panic, naming `expect`.
+fn assert_one_line(o: &Output, expect: &str) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line expected, got: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains(expect), "`{expect}` not in: {err}");
+}
+
+#[test]
+fn replay_and_export_reject_bad_options_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = repo().join("examples/hydrostatic.toml");
+    let o = powder(dir.path(), &["simulate", scene.to_str().unwrap(), "-o", "h.mcap", "--until", "0.002", "--backend", "cpu", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let r = |args: &[&str]| powder(dir.path(), &[&["replay", "h.mcap"], args].concat());
+    assert_one_line(&r(&["--save", "x.rrd", "--speed", "-1"]), "--speed -1: give a positive real-time factor");
+    assert_one_line(&r(&["--save", "x.rrd", "--speed", "fast"]), "or `max`");
+    assert_one_line(&r(&["--save", "x.rrd", "--every", "0"]), "--every 0");
+    assert_one_line(&r(&["--save", "x.rrd", "--from", "1", "--to", "0.5"]), "must not end before it starts");
+    assert_one_line(&r(&["--save", "x.txt"]), "name the recording OUT.rrd");
+    assert_one_line(&r(&["--save", "x.rrd", "--range", "2:1"]), "--range 2:1");
+    assert_one_line(&r(&["--connect", "http://127.0.0.1:1/proxy"]), "not a Rerun gRPC URL");
+    assert_one_line(&powder(dir.path(), &["replay", "missing.mcap", "--save", "x.rrd"]), "cannot read log missing.mcap");
+    assert!(!dir.path().join("x.rrd").exists(), "nothing written on bad input");
+
+    let i = |args: &[&str]| powder(dir.path(), &[&["inspect", "h.mcap"], args].concat());
+    assert_one_line(&i(&["--frame", "0.001", "--out", "f.xyz"]), "name the file .csv, .ply, .vtp");
+    assert_eq!(i(&["--frame", "0.001"]).status.code(), Some(2), "--frame needs --out");
+    let o = i(&["--frame", "99", "--out", "f.csv"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stderr(&o).contains("t = 0.002 s"), "nearest frame is the last: {}", stderr(&o));
+    // A simulate --rerun without a viewer fails before the log is created.
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let url = format!("rerun+http://127.0.0.1:{port}/proxy");
+    let o = powder(dir.path(), &["simulate", scene.to_str().unwrap(), "-o", "live.mcap", "--until", "0.002", "--backend", "cpu", "--rerun", &url]);
+    assert_one_line(&o, "no Rerun viewer is listening");
+    assert!(!dir.path().join("live.mcap").exists());
+}
+
+/// `kill -9` mid-run leaves a log that inspect, replay and export recover: every complete
+/// chunk, with a note of how much.
+#[test]
+fn killed_run_is_recovered_by_inspect_replay_and_export() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = repo().join("examples/dam_break.toml");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_powder"))
+        .args(["simulate", scene.to_str().unwrap(), "-o", "k.mcap", "--backend", "cpu", "--quiet", "--frame-every", "0.002", "--foxglove"])
+        .current_dir(dir.path())
+        .spawn()
+        .unwrap();
+    let log_path = dir.path().join("k.mcap");
+    let start = std::time::Instant::now();
+    while std::fs::metadata(&log_path).map(|m| m.len()).unwrap_or(0) < 400_000 && start.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let log = LogReader::open(&log_path).unwrap();
+    assert!(!log.has_summary());
+    let frames = log.frame_times().unwrap();
+    assert!(frames.len() >= 2, "{} frames recovered", frames.len());
+    let o = powder(dir.path(), &["inspect", "k.mcap", "--frame", "0", "--out", "k0.ply"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(text.contains("no usable summary") && text.contains("complete chunks"), "{text}");
+    assert!(dir.path().join("k0.ply").exists());
+    let o = powder(dir.path(), &["replay", "k.mcap", "--save", "k.rrd"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let said = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(said.contains(&format!("replayed {} frames", frames.len())) && said.contains("recovered"), "{said}");
+    assert!(std::fs::metadata(dir.path().join("k.rrd")).unwrap().len() > 1000);
+    // The foxglove channel is in the first chunk with the others, so it survives too.
+    assert!(log.channels().iter().any(|c| c.topic == "/foxglove/particles" && c.message_count as usize >= frames.len() - 1));
+}

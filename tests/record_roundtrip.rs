@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use powder::Error;
 use powder::record::{
-    self, DIAGNOSTICS_SCHEMA_JSON, LogReader, LogWriter, PARTICLE_LAYOUT_JSON, ParticleFrame,
+    self, DIAGNOSTICS_SCHEMA_JSON, LogMessage, LogReader, LogWriter, PARTICLE_LAYOUT_JSON, ParticleFrame, Topics, time_to_ns,
 };
 use powder::solver::Diagnostics;
 use serde_json::Value;
@@ -437,6 +437,28 @@ fn truncated_logs_yield_every_complete_message_before_the_cut() {
             assert_eq!(r.metadata("powder.run").unwrap(), run_metadata(48));
             assert_eq!(r.attachment("test.toml").unwrap(), SCENE_TOML.as_bytes());
         }
+        // The streaming reader (replay, export) yields the same, and the frame times from
+        // the message indexes agree with the frames.
+        let (mut s_diags, mut s_frames) = (Vec::new(), Vec::new());
+        r.stream(Topics::ALL, None, |m| {
+            match m {
+                LogMessage::Diagnostics(d) => s_diags.push(d),
+                LogMessage::Frame(f) => s_frames.push(f),
+                LogMessage::Boundary(_) => {}
+            }
+            Ok(std::ops::ControlFlow::Continue(()))
+        })
+        .unwrap();
+        assert_eq!(s_diags, diags, "cut at {cut}");
+        assert_eq!(s_frames, frames, "cut at {cut}");
+        let times: Vec<u64> = r.frame_times().unwrap().iter().map(|&t| time_to_ns(t)).collect();
+        assert_eq!(times, frames.iter().map(|f| time_to_ns(f.t)).collect::<Vec<_>>(), "cut at {cut}");
+        if let Some(last) = frames.last() {
+            let out = dir.path().join(format!("cut{cut}.csv"));
+            powder::inspect::export_frame(&r, last.t + 1.0, &out).unwrap();
+            let rows = std::fs::read_to_string(&out).unwrap().lines().count();
+            assert_eq!(rows, last.len() + 1, "cut at {cut}");
+        }
         // inspect works on every cut too.
         let rep = powder::inspect::report(&r, &diags);
         assert_eq!(rep["summary"], cut == full.len());
@@ -519,7 +541,7 @@ fn unreadable_files_are_input_errors_naming_the_file() {
             Ok(_) => panic!("{} opened", p.display()),
         }
     }
-    let err = powder::inspect::run(&text, true, None).unwrap_err();
+    let err = powder::inspect::run(&text, true, None, None).unwrap_err();
     assert_eq!(err.exit_code(), 2);
 }
 
@@ -627,8 +649,8 @@ fn inspect_json_parses_and_has_the_drift() {
 
     // run() itself, with the CSV.
     let csv = dir.path().join("d.csv");
-    powder::inspect::run(&path, true, Some(&csv)).unwrap();
-    powder::inspect::run(&path, false, None).unwrap();
+    powder::inspect::run(&path, true, Some(&csv), None).unwrap();
+    powder::inspect::run(&path, false, None, None).unwrap();
     let csv = std::fs::read_to_string(csv).unwrap();
     let mut lines = csv.lines();
     assert_eq!(

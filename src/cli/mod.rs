@@ -30,6 +30,8 @@ pub enum Command {
     Golden(crate::check::GoldenArgs),
     /// Draw a frame of a log as a PNG (--at T) or an animation as a GIF (--from/--to/--fps).
     Render(crate::render::RenderArgs),
+    /// Send a log to the Rerun viewer (a running one, a spawned one, or an .rrd file).
+    Replay(crate::replay::ReplayArgs),
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -67,6 +69,14 @@ pub struct SimulateArgs {
     /// wall clock on the CPU) and print each pass's cost per step. The log is not changed.
     #[arg(long, value_name = "N")]
     pub profile: Option<u32>,
+    /// Also stream the run live to a Rerun viewer over gRPC while writing the log (default
+    /// URL rerun+http://127.0.0.1:9876/proxy; start the viewer first with `rerun`).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = crate::replay::viewer::DEFAULT_URL)]
+    pub rerun: Option<String>,
+    /// Also write every particle frame as a protobuf foxglove.PointCloud on
+    /// /foxglove/particles, so Foxglove and Rerun's MCAP import open the log without powder.
+    #[arg(long)]
+    pub foxglove: bool,
     /// No progress bar, no summary line.
     #[arg(long, short)]
     pub quiet: bool,
@@ -82,6 +92,12 @@ pub struct InspectArgs {
     /// Also write every diagnostics sample as CSV to FILE.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// Export the particle frame nearest to this time [s] (with --out).
+    #[arg(long, value_name = "T", requires = "out", allow_hyphen_values = true)]
+    pub frame: Option<f64>,
+    /// File for --frame: .csv, .ply, .vtp (ParaView PolyData) or .vtu (UnstructuredGrid).
+    #[arg(long, value_name = "FILE", requires = "frame")]
+    pub out: Option<PathBuf>,
 }
 
 /// Parses the command line and runs it; returns the process exit status.
@@ -106,10 +122,13 @@ pub fn main() -> i32 {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate::run(&a),
-        Command::Inspect(a) => crate::inspect::run(&a.log, a.json, a.csv.as_deref()),
+        Command::Inspect(a) => {
+            crate::inspect::run(&a.log, a.json, a.csv.as_deref(), a.frame.zip(a.out.as_deref()))
+        }
         Command::Check(a) => crate::check::run_check(&a),
         Command::Golden(a) => crate::check::run_golden(&a),
         Command::Render(a) => crate::render::run(&a),
+        Command::Replay(a) => crate::replay::run(&a),
     }
 }
 

@@ -2,7 +2,10 @@
 
 use super::progress::Bar;
 use super::{BackendKind, SimulateArgs};
-use crate::record::LogWriter;
+use crate::record::{LogWriter, WriterOptions};
+use crate::render::Field;
+use crate::render::colormap::Range;
+use crate::replay::viewer::{self, Coloring, LiveTap, Sink, Viewer};
 use crate::scene::{self, Formulation, resolve::Overrides};
 use crate::solver::{Backend, BackendInfo, cpu::CpuSolver, driver, gpu::GpuContext, gpu::GpuSolver, thesis::ThesisSolver};
 use crate::{Error, Result};
@@ -39,7 +42,22 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     };
     let info = backend.info();
     let meta = run_metadata(&file.name, &resolved_json, &info, &res);
-    let log = LogWriter::create(&args.output, &meta, &file.name, &file.bytes, &resolved_json)?;
+    // A viewer that is not there is found out before the log is created or a step taken.
+    if let Some(url) = &args.rerun {
+        viewer::check_url(url, "--rerun")?;
+    }
+    let log = LogWriter::create_with(
+        &args.output,
+        &meta,
+        &file.name,
+        &file.bytes,
+        &resolved_json,
+        WriterOptions { foxglove: args.foxglove },
+    )?;
+    let mut live = match &args.rerun {
+        Some(url) => Some(live_viewer(url, &meta, &args.output, &res, &file.name, &file.bytes)?),
+        None => None,
+    };
 
     let interrupt = Arc::new(AtomicBool::new(false));
     {
@@ -50,8 +68,17 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     }
     let bar = Bar::new(res.end_time, res.fluid_particles, args.quiet);
     let started = std::time::Instant::now();
-    let result = driver::run(backend.as_mut(), &res, log, &bar, &interrupt);
+    let result = match live.as_mut() {
+        Some(tap) => driver::run_with_tap(backend.as_mut(), &res, log, &bar, &interrupt, tap),
+        None => driver::run(backend.as_mut(), &res, log, &bar, &interrupt),
+    };
     bar.finish();
+    if let Some(tap) = live
+        && let Err(e) = tap.finish()
+    {
+        // The log is the product: a viewer that went away is a warning, not a failed run.
+        eprintln!("powder: warning: --rerun: {e}");
+    }
     let summary = result?;
     if !args.quiet {
         let secs = started.elapsed().as_secs_f64();
@@ -74,6 +101,35 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The live viewer of `--rerun`, with the scene document already sent. Colours: phi on
+/// [0, 1] for a mixture, otherwise speed over the range seen so far.
+fn live_viewer(
+    url: &str,
+    meta: &BTreeMap<String, String>,
+    output: &std::path::Path,
+    res: &scene::Resolved,
+    scene_name: &str,
+    scene_bytes: &[u8],
+) -> Result<LiveTap> {
+    let mixture = res.params.mixture.is_some();
+    let coloring = if mixture {
+        Coloring { field: Field::Phi, range: Some(Range { lo: 0.0, hi: 1.0 }) }
+    } else {
+        Coloring { field: Field::Speed, range: None }
+    };
+    let v = Viewer::open(
+        Sink::Connect(url.to_string()),
+        &viewer::recording_id(meta, output),
+        &res.scene.name,
+        res.params.dx,
+        Some(res.params.up),
+        coloring,
+        mixture,
+    )?;
+    v.log_scene(meta, Some((scene_name, &String::from_utf8_lossy(scene_bytes))))?;
+    Ok(LiveTap::new(v))
 }
 
 /// The `powder.run` metadata record. Only `created` is wall-clock, and it honours

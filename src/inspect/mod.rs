@@ -4,6 +4,8 @@
 //! `/diagnostics` (never the particle frames), so it is fast on logs of any size. On a log
 //! without summary (a killed run) it reports what the linear scan recovered, with a note.
 
+pub mod export;
+
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
@@ -293,9 +295,10 @@ fn text(r: &Value) -> String {
     }
     o.push_str("channels\n");
     if let Value::Array(chs) = &r["channels"] {
+        let width = chs.iter().map(|c| g(&c["topic"]).chars().count()).max().unwrap_or(0).max(14);
         for c in chs {
             o.push_str(&format!(
-                "  {:<14} {:>8} messages  {} ({}, {})\n",
+                "  {:<width$} {:>8} messages  {} ({}, {})\n",
                 g(&c["topic"]),
                 g(&c["messages"]),
                 g(&c["schema"]),
@@ -384,7 +387,38 @@ pub fn write_csv(path: &Path, diags: &[Diagnostics]) -> Result<()> {
 }
 
 /// Entry point of `powder inspect`.
-pub fn run(log: &Path, json: bool, csv: Option<&Path>) -> Result<()> {
+/// Exports the particle frame nearest to `t` to `out` (format from its extension) and
+/// returns the line that says what was written.
+pub fn export_frame(reader: &LogReader, t: f64, out: &Path) -> Result<String> {
+    let format = export::Format::of(out)?;
+    if !t.is_finite() {
+        return Err(Error::input(format!("--frame {t}: give a finite time in seconds")));
+    }
+    let times = reader.frame_times()?;
+    let Some(i) = (0..times.len()).min_by(|&a, &b| (times[a] - t).abs().total_cmp(&(times[b] - t).abs())) else {
+        return Err(Error::Input(format!(
+            "{}: the log holds no particle frames to export",
+            reader.path().display()
+        )));
+    };
+    let frame = reader.frames_between(times[i], times[i])?.into_iter().next().ok_or_else(|| {
+        Error::Input(format!("{}: the particle frame at t = {} s could not be read", reader.path().display(), times[i]))
+    })?;
+    let source = reader.path().display().to_string();
+    export::write(&frame, out, &source)?;
+    Ok(format!(
+        "wrote {} ({format:?}): {} particles of the frame at t = {} s (step {}, nearest to {t} s of {} frames from {} to {} s)",
+        out.display(),
+        frame.len(),
+        frame.t,
+        frame.step,
+        times.len(),
+        times[0],
+        times[times.len() - 1]
+    ))
+}
+
+pub fn run(log: &Path, json: bool, csv: Option<&Path>, frame: Option<(f64, &Path)>) -> Result<()> {
     let reader = LogReader::open(log)?;
     let diags = reader.diagnostics()?;
     let r = report(&reader, &diags);
@@ -408,6 +442,9 @@ pub fn run(log: &Path, json: bool, csv: Option<&Path>) -> Result<()> {
     }
     if let Some(path) = csv {
         write_csv(path, &diags)?;
+    }
+    if let Some((t, out)) = frame {
+        eprintln!("powder: {}", export_frame(&reader, t, out)?);
     }
     Ok(())
 }

@@ -9,17 +9,20 @@
 //! - `/diagnostics`: JSON [`crate::solver::Diagnostics`], schema `schemas/diagnostics.schema.json`.
 //! - `/particles`: binary [`ParticleFrame`]s, layout `schemas/particle_frame.json`.
 //! - `/boundary`: one [`ParticleFrame`] with the static wall particles.
+//! - `/foxglove/particles` (only with `simulate --foxglove`): the frames again as protobuf
+//!   `foxglove.PointCloud` ([`foxglove`]), for tools that know nothing of powder.
 //!
 //! Each particle frame sits in its own chunk, so reading the diagnostic curve touches only
 //! the small diagnostics chunks (see [`LogReader::diagnostics`]).
 
+pub mod foxglove;
 pub mod frame;
 pub mod reader;
 pub mod writer;
 
 pub use frame::{ParticleFrame, decode, encode};
-pub use reader::{ChannelInfo, Integrity, LogReader, ReadCost};
-pub use writer::LogWriter;
+pub use reader::{ChannelInfo, Integrity, LogMessage, LogReader, ReadCost, Topics};
+pub use writer::{LogWriter, WriterOptions};
 
 /// Topic of the per-sample scalar diagnostics.
 pub const TOPIC_DIAGNOSTICS: &str = "/diagnostics";

@@ -95,6 +95,9 @@ struct ChunkEntry {
     /// (counts are 0 = "unknown" when taken from a summary chunk index). `None`: unknown,
     /// the chunk must be decompressed to find out.
     counts: Option<BTreeMap<u16, u64>>,
+    /// Channel id -> offset of the message index record the writer put after this chunk
+    /// (uncompressed: message times without decompressing the chunk). Empty when unknown.
+    message_indexes: BTreeMap<u16, u64>,
 }
 
 #[derive(Clone, Debug)]
@@ -115,6 +118,29 @@ pub struct LogReader {
     time_ns: Option<(u64, u64)>,
     integrity: Integrity,
     last_cost: Cell<ReadCost>,
+}
+
+/// Which topics [`LogReader::stream`] delivers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Topics {
+    pub diagnostics: bool,
+    pub frames: bool,
+    pub boundary: bool,
+}
+
+impl Topics {
+    /// Every topic powder writes.
+    pub const ALL: Topics = Topics { diagnostics: true, frames: true, boundary: true };
+    /// Only the particle frames.
+    pub const FRAMES: Topics = Topics { diagnostics: false, frames: true, boundary: false };
+}
+
+/// One decoded message of a log, as [`LogReader::stream`] delivers it.
+#[derive(Clone, Debug)]
+pub enum LogMessage {
+    Diagnostics(Diagnostics),
+    Frame(ParticleFrame),
+    Boundary(ParticleFrame),
 }
 
 /// A raw message pulled out of a chunk.
@@ -297,6 +323,7 @@ impl LogReader {
                 start_ns: ci.message_start_time,
                 end_ns: ci.message_end_time,
                 counts,
+                message_indexes: ci.message_index_offsets.clone(),
             });
         }
         let mut metadata = Vec::new();
@@ -438,6 +465,7 @@ impl LogReader {
                             start_ns: header.message_start_time,
                             end_ns: header.message_end_time,
                             counts: None,
+                            message_indexes: BTreeMap::new(),
                         });
                         last_chunk_closed = false;
                     }
@@ -448,6 +476,7 @@ impl LogReader {
                 },
                 op::MESSAGE_INDEX => match (mcap::parse_record(opcode, body), chunks.last_mut()) {
                     (Ok(Record::MessageIndex(mi)), Some(last)) => {
+                        last.message_indexes.insert(mi.channel_id, pos as u64);
                         *last
                             .counts
                             .get_or_insert_with(BTreeMap::new)
@@ -493,6 +522,7 @@ impl LogReader {
             // list may be partial, so that chunk's contents are unknown.
             if let Some(last) = chunks.last_mut() {
                 last.counts = None;
+                last.message_indexes.clear();
             }
         }
         // End of the last complete record, or the start of the first unusable one.
@@ -726,38 +756,136 @@ impl LogReader {
         self.check_encoding(TOPIC_DIAGNOSTICS, DIAGNOSTICS_MESSAGE_ENCODING)?;
         self.read_topic(TOPIC_DIAGNOSTICS)?
             .into_iter()
-            .map(|m| {
-                let parsed = match exact_flat_json(&m.data) {
-                    Some(v) => serde_json::from_value(v),
-                    None => serde_json::from_slice(&m.data),
-                };
-                parsed.map_err(|e| {
-                    Error::Input(format!(
-                        "{}: /diagnostics message {} (t = {} s) does not match \
-                         schemas/diagnostics.schema.json: {e}",
-                        self.path.display(),
-                        m.sequence,
-                        ns_to_time(m.log_time)
-                    ))
-                })
-            })
+            .map(|m| self.decode_diagnostics(&m))
             .collect()
+    }
+
+    fn decode_diagnostics(&self, m: &RawMessage) -> Result<Diagnostics> {
+        let parsed = match exact_flat_json(&m.data) {
+            Some(v) => serde_json::from_value(v),
+            None => serde_json::from_slice(&m.data),
+        };
+        parsed.map_err(|e| {
+            Error::Input(format!(
+                "{}: /diagnostics message {} (t = {} s) does not match \
+                 schemas/diagnostics.schema.json: {e}",
+                self.path.display(),
+                m.sequence,
+                ns_to_time(m.log_time)
+            ))
+        })
+    }
+
+    fn decode_frame(&self, topic: &str, m: &RawMessage) -> Result<ParticleFrame> {
+        decode(&m.data)
+            .map_err(|e| Error::Input(format!("{}: {topic} message {}: {e}", self.path.display(), m.sequence)))
+    }
+
+    /// Streams the messages of the topics in `what`, decoded, in log order, to `f`: one
+    /// chunk is decompressed at a time and one message decoded at a time, so memory stays
+    /// bounded by a chunk plus a frame whatever the size of the log (replay and frame
+    /// export use this). Log order is time order: the writer appends in time. `window`
+    /// (seconds, inclusive) skips chunks and messages outside it; the boundary, written
+    /// once at t = 0, is delivered whatever the window. `f` returns
+    /// [`std::ops::ControlFlow::Break`] to stop early. Damaged chunks end the stream as in
+    /// [`LogReader::diagnostics`].
+    pub fn stream(
+        &self,
+        what: Topics,
+        window: Option<(f64, f64)>,
+        mut f: impl FnMut(LogMessage) -> Result<std::ops::ControlFlow<()>>,
+    ) -> Result<()> {
+        let mut wanted: BTreeMap<u16, &'static str> = BTreeMap::new();
+        let mut add = |on: bool, topic: &'static str, encoding: &str| -> Result<()> {
+            if on {
+                self.check_encoding(topic, encoding)?;
+                for id in self.channel_ids(topic) {
+                    wanted.insert(id, topic);
+                }
+            }
+            Ok(())
+        };
+        add(what.diagnostics, TOPIC_DIAGNOSTICS, DIAGNOSTICS_MESSAGE_ENCODING)?;
+        add(what.frames, TOPIC_PARTICLES, PARTICLE_MESSAGE_ENCODING)?;
+        add(what.boundary, TOPIC_BOUNDARY, PARTICLE_MESSAGE_ENCODING)?;
+        let window_ns = window.map(|(a, b)| (time_to_ns(a.max(0.0)), time_to_ns(b.max(0.0))));
+        let mut cost = ReadCost::default();
+        for c in &self.chunks {
+            if let Some(counts) = &c.counts
+                && !counts.keys().any(|k| wanted.contains_key(k))
+            {
+                continue;
+            }
+            let holds_boundary = what.boundary
+                && c.counts.as_ref().is_none_or(|m| m.keys().any(|k| wanted.get(k) == Some(&TOPIC_BOUNDARY)));
+            if !holds_boundary && window_ns.is_some_and(|(a, b)| c.end_ns < a || c.start_ns > b) {
+                continue;
+            }
+            cost.chunks += 1;
+            cost.bytes += c.length;
+            let mut mine: Vec<(&'static str, RawMessage)> = Vec::new();
+            let result = for_each_record(&self.map, c, |r| {
+                if let Record::Message { header, data } = r
+                    && let Some(&topic) = wanted.get(&header.channel_id)
+                    && (topic == TOPIC_BOUNDARY
+                        || window_ns.is_none_or(|(a, b)| a <= header.log_time && header.log_time <= b))
+                {
+                    mine.push((topic, RawMessage { log_time: header.log_time, sequence: header.sequence, data: data.into_owned() }));
+                }
+            });
+            match result {
+                Ok(()) => {}
+                Err(e) if self.integrity.summary => {
+                    self.last_cost.set(cost);
+                    return Err(Error::Input(format!(
+                        "{}: the chunk at byte {} is damaged ({e}); the log cannot be read",
+                        self.path.display(),
+                        c.offset
+                    )));
+                }
+                Err(_) => break,
+            }
+            mine.sort_by_key(|(_, m)| (m.log_time, m.sequence));
+            for (topic, m) in mine {
+                let msg = match topic {
+                    TOPIC_DIAGNOSTICS => LogMessage::Diagnostics(self.decode_diagnostics(&m)?),
+                    TOPIC_PARTICLES => LogMessage::Frame(self.decode_frame(topic, &m)?),
+                    _ => LogMessage::Boundary(self.decode_frame(topic, &m)?),
+                };
+                if f(msg)?.is_break() {
+                    self.last_cost.set(cost);
+                    return Ok(());
+                }
+            }
+        }
+        self.last_cost.set(cost);
+        Ok(())
     }
 
     fn decode_all(&self, topic: &str) -> Result<Vec<ParticleFrame>> {
         self.check_encoding(topic, PARTICLE_MESSAGE_ENCODING)?;
-        self.read_topic(topic)?
-            .into_iter()
-            .map(|m| {
-                decode(&m.data).map_err(|e| {
-                    Error::Input(format!(
-                        "{}: {topic} message {}: {e}",
-                        self.path.display(),
-                        m.sequence
-                    ))
-                })
-            })
-            .collect()
+        self.read_topic(topic)?.iter().map(|m| self.decode_frame(topic, m)).collect()
+    }
+
+    /// The log times of `channel`'s messages in chunk `c` from the message index record
+    /// after it, or `None` when there is none or it does not check out (then the chunk must
+    /// be opened).
+    fn indexed_times(&self, c: &ChunkEntry, channel: u16) -> Option<Vec<u64>> {
+        let &offset = c.message_indexes.get(&channel)?;
+        let start = usize::try_from(offset).ok()?;
+        let head = self.map.get(start..start.checked_add(9)?)?;
+        let body_len = u64::from_le_bytes(head[1..9].try_into().ok()?);
+        let (opcode, body) = record_at(&self.map, offset, body_len.checked_add(9)?)?;
+        if opcode != op::MESSAGE_INDEX {
+            return None;
+        }
+        match mcap::parse_record(opcode, body) {
+            Ok(Record::MessageIndex(mi)) if mi.channel_id == channel => {
+                let times: Vec<u64> = mi.records.iter().map(|r| r.log_time).collect();
+                times.iter().all(|&t| c.start_ns <= t && t <= c.end_ns).then_some(times)
+            }
+            _ => None,
+        }
     }
 
     /// All particle frames, in time order.
@@ -765,10 +893,38 @@ impl LogReader {
         self.decode_all(TOPIC_PARTICLES)
     }
 
-    /// The simulation times [s] of the particle frames, in order, without decoding them
-    /// (each frame's chunk is still decompressed once to find its message).
+    /// The simulation times [s] of the particle frames, in order, without decoding them.
+    /// Taken from the message index records (no decompression) where every chunk holding
+    /// frames has one; otherwise each frame's chunk is decompressed once to find them.
     pub fn frame_times(&self) -> Result<Vec<f64>> {
         self.check_encoding(TOPIC_PARTICLES, PARTICLE_MESSAGE_ENCODING)?;
+        let ids = self.channel_ids(TOPIC_PARTICLES);
+        let mut indexed: Vec<u64> = Vec::new();
+        let mut complete = true;
+        'chunks: for c in &self.chunks {
+            match &c.counts {
+                Some(counts) => {
+                    for id in counts.keys().filter(|k| ids.contains(k)) {
+                        match self.indexed_times(c, *id) {
+                            Some(t) => indexed.extend(t),
+                            None => {
+                                complete = false;
+                                break 'chunks;
+                            }
+                        }
+                    }
+                }
+                None => {
+                    complete = false;
+                    break;
+                }
+            }
+        }
+        if complete {
+            self.last_cost.set(ReadCost::default());
+            indexed.sort_unstable();
+            return Ok(indexed.into_iter().map(ns_to_time).collect());
+        }
         Ok(self.read_topic_in(TOPIC_PARTICLES, None, false)?.iter().map(|m| ns_to_time(m.log_time)).collect())
     }
 
@@ -778,12 +934,8 @@ impl LogReader {
         self.check_encoding(TOPIC_PARTICLES, PARTICLE_MESSAGE_ENCODING)?;
         let window = (time_to_ns(t0.max(0.0)), time_to_ns(t1.max(0.0)));
         self.read_topic_in(TOPIC_PARTICLES, Some(window), true)?
-            .into_iter()
-            .map(|m| {
-                decode(&m.data).map_err(|e| {
-                    Error::Input(format!("{}: {TOPIC_PARTICLES} message {}: {e}", self.path.display(), m.sequence))
-                })
-            })
+            .iter()
+            .map(|m| self.decode_frame(TOPIC_PARTICLES, m))
             .collect()
     }
 

@@ -23,6 +23,7 @@ use std::path::{Path, PathBuf};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, McapError, WriteOptions};
 
+use super::foxglove;
 use super::frame::{ParticleFrame, encode};
 use super::{
     ATTACHMENT_RESOLVED_SCENE, DIAGNOSTICS_MESSAGE_ENCODING, DIAGNOSTICS_SCHEMA_ENCODING,
@@ -45,10 +46,20 @@ pub struct LogWriter {
     ch_diagnostics: u16,
     ch_particles: u16,
     ch_boundary: u16,
+    /// The `/foxglove/particles` channel, when asked for.
+    ch_foxglove: Option<u16>,
     seq_diagnostics: u32,
     seq_particles: u32,
     seq_boundary: u32,
     diagnostics_in_chunk: usize,
+}
+
+/// Optional parts of a log.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WriterOptions {
+    /// Also write every particle frame as a protobuf `foxglove.PointCloud` on
+    /// `/foxglove/particles` (see [`super::foxglove`]).
+    pub foxglove: bool,
 }
 
 /// The reason inside an mcap error, on one line (`McapError::Io` hides the OS message).
@@ -95,6 +106,18 @@ impl LogWriter {
         scene_bytes: &[u8],
         resolved_scene_json: &str,
     ) -> Result<LogWriter> {
+        Self::create_with(path, run_metadata, scene_file_name, scene_bytes, resolved_scene_json, WriterOptions::default())
+    }
+
+    /// [`LogWriter::create`] with optional extra channels.
+    pub fn create_with(
+        path: &Path,
+        run_metadata: &BTreeMap<String, String>,
+        scene_file_name: &str,
+        scene_bytes: &[u8],
+        resolved_scene_json: &str,
+        options: WriterOptions,
+    ) -> Result<LogWriter> {
         // Read access too: finish() reorders the summary in place.
         let file = OpenOptions::new()
             .read(true)
@@ -103,12 +126,12 @@ impl LogWriter {
             .truncate(true)
             .open(path)
             .map_err(|e| write_error(path, e))?;
-        let options = WriteOptions::new()
+        let write_options = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .chunk_size(None)
             .compression_threads(0)
             .library(format!("powder {}", env!("CARGO_PKG_VERSION")));
-        let mcap = options
+        let mcap = write_options
             .create(BufWriter::with_capacity(1 << 20, file))
             .map_err(|e| write_error(path, reason(&e)))?;
         let mut lw = LogWriter {
@@ -117,6 +140,7 @@ impl LogWriter {
             ch_diagnostics: 0,
             ch_particles: 0,
             ch_boundary: 0,
+            ch_foxglove: None,
             seq_diagnostics: 0,
             seq_particles: 0,
             seq_boundary: 0,
@@ -157,6 +181,13 @@ impl LogWriter {
             )?;
             Ok((d, p, b))
         })?;
+        if options.foxglove {
+            let f = lw.call(|w| {
+                let schema = w.add_schema(foxglove::SCHEMA_NAME, foxglove::ENCODING, &foxglove::schema_data())?;
+                w.add_channel(schema, foxglove::TOPIC_FOXGLOVE_PARTICLES, foxglove::ENCODING, &no_meta)
+            })?;
+            lw.ch_foxglove = Some(f);
+        }
         lw.ch_diagnostics = d;
         lw.ch_particles = p;
         lw.ch_boundary = b;
@@ -232,6 +263,12 @@ impl LogWriter {
     /// a log must never contain them, and the solver should have stopped first.
     pub fn write_frame(&mut self, frame: &ParticleFrame) -> Result<()> {
         self.write_frame_on(self.ch_particles, self.seq_particles, frame)?;
+        if let Some(ch) = self.ch_foxglove {
+            // In a chunk of its own too, so a reader of powder frames never decompresses it.
+            let data = foxglove::encode_point_cloud(frame);
+            self.write_message(ch, self.seq_particles, frame.t, &data)?;
+            self.call(|w| w.flush())?;
+        }
         self.seq_particles += 1;
         Ok(())
     }

@@ -455,7 +455,7 @@ fn parse_size(s: &str) -> Result<(usize, usize)> {
     Ok((w, h))
 }
 
-fn parse_range(s: &str) -> Result<Range> {
+pub fn parse_range(s: &str) -> Result<Range> {
     let bad = || Error::input(format!("--range {s}: give LO:HI with LO < HI, e.g. 0:2.5"));
     let (lo, hi) = s.split_once(':').ok_or_else(bad)?;
     let (lo, hi): (f64, f64) = (lo.trim().parse().map_err(|_| bad())?, hi.trim().parse().map_err(|_| bad())?);

@@ -3,7 +3,7 @@
 //! clip their last step so every sample lands exactly on its time.
 
 use super::{Backend, Diagnostics, Failure, FailureCause};
-use crate::record::LogWriter;
+use crate::record::{LogWriter, ParticleFrame};
 use crate::scene::Resolved;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
@@ -24,6 +24,23 @@ impl Progress for NoProgress {
     fn update(&self, _: f64, _: u64, _: f64) {}
 }
 
+/// Something besides the log that sees every record as it is written: the live viewer of
+/// `simulate --rerun`. It cannot fail the run (the log is the product); it keeps its own
+/// errors and reports them when the run is over.
+pub trait Tap {
+    fn boundary(&mut self, frame: &ParticleFrame);
+    fn diagnostics(&mut self, d: &Diagnostics);
+    fn frame(&mut self, frame: &ParticleFrame);
+}
+
+/// No tap.
+pub struct NoTap;
+impl Tap for NoTap {
+    fn boundary(&mut self, _: &ParticleFrame) {}
+    fn diagnostics(&mut self, _: &Diagnostics) {}
+    fn frame(&mut self, _: &ParticleFrame) {}
+}
+
 /// How a run ended.
 #[derive(Clone, Debug)]
 pub struct RunSummary {
@@ -31,6 +48,11 @@ pub struct RunSummary {
     pub t: f64,
     pub samples: usize,
     pub frames: usize,
+    /// Wall-clock seconds in reductions and frame readbacks (on a GPU this includes waiting
+    /// for the steps queued before them to finish).
+    pub readback_seconds: f64,
+    /// Wall-clock seconds encoding, compressing and writing the log.
+    pub write_seconds: f64,
 }
 
 /// Sample times: the union of the diagnostics and frame grids up to `end`, each exactly
@@ -62,12 +84,24 @@ pub fn sample_times(end: f64, diag_every: f64, frame_every: f64) -> Vec<(f64, bo
 pub fn run(
     backend: &mut dyn Backend,
     res: &Resolved,
-    mut log: LogWriter,
+    log: LogWriter,
     progress: &dyn Progress,
     interrupt: &AtomicBool,
 ) -> Result<RunSummary> {
+    run_with_tap(backend, res, log, progress, interrupt, &mut NoTap)
+}
+
+/// [`run`], also handing every record to `tap` after it is in the log.
+pub fn run_with_tap(
+    backend: &mut dyn Backend,
+    res: &Resolved,
+    mut log: LogWriter,
+    progress: &dyn Progress,
+    interrupt: &AtomicBool,
+    tap: &mut dyn Tap,
+) -> Result<RunSummary> {
     let mut reached = (0u64, 0.0f64);
-    let result = run_inner(backend, res, &mut log, progress, interrupt, &mut reached);
+    let result = run_inner(backend, res, &mut log, progress, interrupt, &mut reached, tap);
     let mut outcome = BTreeMap::new();
     let (status, reason) = match &result {
         Ok(_) => ("completed", String::new()),
@@ -96,30 +130,45 @@ fn run_inner(
     progress: &dyn Progress,
     interrupt: &AtomicBool,
     reached: &mut (u64, f64),
+    tap: &mut dyn Tap,
 ) -> Result<RunSummary> {
     let params = &res.params;
     let n = backend.fluid_count();
-    log.write_boundary(&backend.boundary()?)?;
+    let boundary = backend.boundary()?;
+    log.write_boundary(&boundary)?;
+    tap.boundary(&boundary);
     let mut t = 0.0;
     let mut step: u64 = 0;
     let mut last_dt = 0.0;
-    let mut summary = RunSummary { steps: 0, t: 0.0, samples: 0, frames: 0 };
-    let record = |backend: &mut dyn Backend, log: &mut LogWriter, t: f64, step: u64, dt: f64, frame: bool, summary: &mut RunSummary| -> Result<()> {
+    let mut summary = RunSummary { steps: 0, t: 0.0, samples: 0, frames: 0, readback_seconds: 0.0, write_seconds: 0.0 };
+    let record = |backend: &mut dyn Backend, log: &mut LogWriter, tap: &mut dyn Tap, t: f64, step: u64, dt: f64, frame: bool, summary: &mut RunSummary| -> Result<()> {
+        let clock = std::time::Instant::now();
         let r = backend.reduce()?;
         let d = r.diagnostics(params, n, step, t, dt);
         if let Some((id, cause)) = r.bad {
             return Err(diverged(res, step, t, Failure { particle: id, cause, steps_before: 0 }, &r));
         }
         check_finite(&d, step)?;
+        let read = clock.elapsed().as_secs_f64();
         log.write_diagnostics(&d)?;
+        let mut write = clock.elapsed().as_secs_f64() - read;
+        tap.diagnostics(&d);
         summary.samples += 1;
+        summary.readback_seconds += read;
         if frame {
-            log.write_frame(&backend.frame(t, step)?)?;
+            let clock = std::time::Instant::now();
+            let f = backend.frame(t, step)?;
+            summary.readback_seconds += clock.elapsed().as_secs_f64();
+            let clock = std::time::Instant::now();
+            log.write_frame(&f)?;
+            write += clock.elapsed().as_secs_f64();
+            tap.frame(&f);
             summary.frames += 1;
         }
+        summary.write_seconds += write;
         Ok(())
     };
-    record(backend, log, 0.0, 0, 0.0, true, &mut summary)?;
+    record(backend, log, tap, 0.0, 0, 0.0, true, &mut summary)?;
     for (target, frame) in sample_times(res.end_time, res.diagnostics_every, res.frame_every) {
         while t < target {
             if interrupt.load(Ordering::SeqCst) {
@@ -144,7 +193,7 @@ fn run_inner(
             *reached = (step, t);
             progress.update(t, step, last_dt);
         }
-        record(backend, log, t, step, last_dt, frame, &mut summary)?;
+        record(backend, log, tap, t, step, last_dt, frame, &mut summary)?;
     }
     summary.steps = step;
     summary.t = t;

@@ -1,0 +1,275 @@
+"""powder's outputs read by the real tools of other people: the Rerun SDK and CLI from PyPI
+(the same version as the rerun crate, 0.36.3), plyfile, meshio and VTK's own XML readers.
+
+- `powder replay --save` -> .rrd read back with rerun-sdk (entity paths, frames, points,
+  one diagnostic value compared with the MCAP);
+- `powder replay --connect` and `powder simulate --rerun` against a real viewer process
+  (`rerun --bind ... --save`, headless), checking that the data arrived;
+- `powder simulate --foxglove` -> `rerun mcap convert` -> points from the protobuf
+  foxglove.PointCloud channel, without powder's own decoder;
+- `powder inspect --frame T --out` as .ply, .vtu, .vtp and .csv, each read by an
+  independent reader with the right point count and fields.
+"""
+
+import csv
+import json
+import os
+import signal
+import socket
+import struct
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+REPO = Path(__file__).resolve().parents[2]
+BINARY = Path(os.environ.get("POWDER_BIN", REPO / "target" / "release" / "powder"))
+# A small dam break: 5 frames (t = 0, 0.005, ..., 0.02 s) of 576 particles.
+SCENE = REPO / "tests" / "data" / "tiny_dam_break.toml"
+SIM = ["--quiet"]
+
+
+def powder(*args, timeout=600):
+    proc = subprocess.run([str(BINARY), *map(str, args)], cwd=REPO, capture_output=True,
+                          text=True, timeout=timeout)
+    assert proc.returncode == 0, f"powder {' '.join(map(str, args))} -> {proc.returncode}: {proc.stderr}"
+    return proc
+
+
+@pytest.fixture(scope="module")
+def run_log(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rerun") / "dam.mcap"
+    powder("simulate", SCENE, "-o", out, "--foxglove", *SIM)
+    return out
+
+
+def mcap_contents(path):
+    """Frames (time ns, particle count, raw bytes) and diagnostics from the MCAP itself."""
+    frames, diags = [], []
+    with open(path, "rb") as f:
+        for _schema, channel, msg in make_reader(f).iter_messages():
+            if channel.topic == "/particles":
+                count = struct.unpack_from("<I", msg.data, 8)[0]
+                frames.append((msg.log_time, count, msg.data))
+            elif channel.topic == "/diagnostics":
+                diags.append(json.loads(msg.data))
+    return frames, diags
+
+
+def read_rrd(path):
+    """Every row of the recording at `path` on the sim_time index, via rerun-sdk."""
+    import rerun as rr
+
+    with rr.server.Server(host="127.0.0.1", datasets={"run": [str(path)]}) as srv:
+        ds = srv.client().get_dataset("run")
+        table = ds.reader(index="sim_time").to_arrow_table()
+        schema = str(ds.schema())
+    return table.to_pylist(), schema
+
+
+def column(rows, suffix):
+    names = {k for r in rows for k in r if k.endswith(suffix)}
+    assert len(names) == 1, f"one column ending {suffix!r} expected, found {sorted(names)}"
+    return names.pop()
+
+
+def check_recording(rows, schema, frames, diags):
+    for entity in ["/particles", "/boundary", "/diagnostics/kinetic_energy", "/scene", "/legend"]:
+        assert f"Entity path: {entity}\n" in schema + "\n", f"{entity} missing from the recording"
+    pos = column(rows, "/particles:Points3D:positions")
+    with_points = [r for r in rows if r[pos] is not None]
+    assert len(with_points) == len(frames)
+    # sim_time of each frame row equals the MCAP log time.
+    got = sorted(int(r["sim_time"].value) for r in with_points)
+    assert got == sorted(t for t, _, _ in frames)
+    assert all(len(r[pos]) == frames[0][1] for r in with_points)
+    # First particle of the first frame, as powder's layout stores it (x array after ids).
+    t0, n, data = frames[0]
+    first = min(with_points, key=lambda r: r["sim_time"].value)
+    x = struct.unpack_from("<f", bytes(shuffled_plane_value(data, 32 + 4 * n, n, 0)))[0]
+    assert first[pos][0][0] == pytest.approx(x, abs=0)
+    ke = column(rows, "/diagnostics/kinetic_energy:Scalars:scalars")
+    last = max((r for r in rows if r[ke] is not None), key=lambda r: r["sim_time"].value)
+    assert last[ke][0] == diags[-1]["kinetic_energy"]
+
+
+def shuffled_plane_value(data, offset, n, i):
+    """Element i of a byte-shuffled 4-byte array of n elements starting at `offset`."""
+    return [data[offset + k * n + i] for k in range(4)]
+
+
+def test_replay_save_reads_back_with_rerun_sdk(run_log, tmp_path):
+    frames, diags = mcap_contents(run_log)
+    assert len(frames) == 5
+    rrd = tmp_path / "dam.rrd"
+    out = powder("replay", run_log, "--save", rrd).stdout
+    assert "replayed 5 frames" in out
+    rows, schema = read_rrd(rrd)
+    check_recording(rows, schema, frames, diags)
+
+
+def test_replay_every_and_window(run_log, tmp_path):
+    rrd = tmp_path / "part.rrd"
+    powder("replay", run_log, "--save", rrd, "--every", "2", "--from", "0.004", "--to", "0.02")
+    rows, _ = read_rrd(rrd)
+    pos = column(rows, "/particles:Points3D:positions")
+    # Frames at 0.005, 0.01, 0.015, 0.02 s in the window; every 2nd: 0.005 and 0.015.
+    got = sorted(r["sim_time"].value for r in rows if r[pos] is not None)
+    assert got == [5_000_000, 15_000_000]
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Viewer:
+    """`rerun` as a headless gRPC receiver that saves what it gets."""
+
+    def __init__(self, save_to):
+        self.port = free_port()
+        self.save_to = save_to
+        self.proc = subprocess.Popen(
+            ["rerun", "--bind", "127.0.0.1", "--port", str(self.port), "--save", str(save_to)],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        deadline = time.time() + 60
+        while time.time() < deadline:
+            try:
+                socket.create_connection(("127.0.0.1", self.port), timeout=1).close()
+                return
+            except OSError:
+                assert self.proc.poll() is None, self.proc.stdout.read()
+                time.sleep(0.2)
+        raise AssertionError("the rerun viewer did not start listening")
+
+    @property
+    def url(self):
+        return f"rerun+http://127.0.0.1:{self.port}/proxy"
+
+    def stop(self):
+        # SIGTERM: the receiver flushes its .rrd (SIGINT does not, seen with 0.36.3).
+        self.proc.send_signal(signal.SIGTERM)
+        self.proc.wait(timeout=60)
+
+
+def test_replay_connect_to_a_real_viewer(run_log, tmp_path):
+    frames, diags = mcap_contents(run_log)
+    v = Viewer(tmp_path / "recv.rrd")
+    try:
+        powder("replay", run_log, "--connect", v.url, "--speed", "max")
+    finally:
+        v.stop()
+    rows, schema = read_rrd(tmp_path / "recv.rrd")
+    check_recording(rows, schema, frames, diags)
+
+
+def test_simulate_streams_live_to_a_real_viewer(tmp_path):
+    v = Viewer(tmp_path / "live.rrd")
+    log = tmp_path / "live.mcap"
+    try:
+        powder("simulate", SCENE, "-o", log, "--rerun", v.url, *SIM)
+    finally:
+        v.stop()
+    frames, diags = mcap_contents(log)
+    rows, schema = read_rrd(tmp_path / "live.rrd")
+    check_recording(rows, schema, frames, diags)
+
+
+def test_connect_without_a_viewer_is_one_line(run_log):
+    url = f"rerun+http://127.0.0.1:{free_port()}/proxy"
+    proc = subprocess.run([str(BINARY), "replay", str(run_log), "--connect", url],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "no Rerun viewer is listening" in proc.stderr
+
+
+def test_foxglove_point_cloud_opens_in_rerun_without_powder(run_log, tmp_path):
+    frames, _ = mcap_contents(run_log)
+    rrd = tmp_path / "fox.rrd"
+    subprocess.run(["rerun", "mcap", "convert", str(run_log), "-o", str(rrd)], check=True,
+                   capture_output=True, timeout=300)
+    import rerun as rr
+
+    pos_name = "/foxglove/particles:Points3D:positions"
+    with rr.server.Server(host="127.0.0.1", datasets={"fox": [str(rrd)]}) as srv:
+        ds = srv.client().get_dataset("fox")
+        assert f"Column name: {pos_name}" in str(ds.schema()), str(ds.schema())
+        # Rerun's foxglove lens puts the clouds on the `timestamp` timeline (PointCloud.timestamp).
+        rows = ds.reader(index="timestamp").to_arrow_table().to_pylist()
+    with_points = sorted(((r["timestamp"].value, r[pos_name]) for r in rows if r.get(pos_name)),
+                         key=lambda x: x[0])
+    assert [t for t, _ in with_points] == [t for t, _, _ in frames]
+    assert all(len(p) == frames[0][1] for _, p in with_points)
+    # The first point of the first cloud is the first particle of the first powder frame.
+    t0, n, data = frames[0]
+    x = struct.unpack_from("<f", bytes(shuffled_plane_value(data, 32 + 4 * n, n, 0)))[0]
+    assert with_points[0][1][0][0] == x
+
+
+@pytest.fixture(scope="module")
+def exported(run_log, tmp_path_factory):
+    d = tmp_path_factory.mktemp("export")
+    files = {}
+    for ext in ["csv", "ply", "vtp", "vtu"]:
+        files[ext] = d / f"frame.{ext}"
+        err = powder("inspect", run_log, "--frame", "0.011", "--out", files[ext]).stderr
+        assert "t = 0.01 s" in err, err
+    return files
+
+
+def csv_columns(path):
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def test_export_csv_and_ply(run_log, exported):
+    frames, _ = mcap_contents(run_log)
+    n = frames[2][1]
+    c = csv_columns(exported["csv"])
+    assert len(c["id"]) == n
+    from plyfile import PlyData
+
+    ply = PlyData.read(str(exported["ply"]))
+    v = ply["vertex"]
+    assert v.count == n
+    names = {p.name for p in v.properties}
+    assert {"x", "y", "z", "vx", "vy", "vz", "speed", "density", "pressure", "phi", "id", "phase"} <= names
+    for k in ["x", "y", "z", "density", "pressure", "phi", "id"]:
+        np.testing.assert_array_equal(np.asarray(v[k], dtype=np.float64), c[k].astype(np.float32).astype(np.float64), err_msg=k)
+
+
+def test_export_vtu_with_meshio(exported):
+    import meshio
+
+    c = csv_columns(exported["csv"])
+    m = meshio.read(str(exported["vtu"]))
+    assert m.points.shape == (len(c["id"]), 3)
+    np.testing.assert_array_equal(m.points[:, 0], c["x"].astype(np.float32))
+    for k in ["density", "pressure", "phi", "speed", "id", "phase"]:
+        np.testing.assert_array_equal(np.asarray(m.point_data[k]).ravel(), c[k].astype(np.float32), err_msg=k)
+    assert m.point_data["velocity"].shape == (len(c["id"]), 3)
+
+
+def test_export_vtp_with_vtk(exported):
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+
+    c = csv_columns(exported["csv"])
+    r = vtkXMLPolyDataReader()
+    r.SetFileName(str(exported["vtp"]))
+    r.Update()
+    poly = r.GetOutput()
+    assert poly.GetNumberOfPoints() == len(c["id"])
+    assert poly.GetNumberOfVerts() == len(c["id"])
+    pts = vtk_to_numpy(poly.GetPoints().GetData())
+    np.testing.assert_array_equal(pts[:, 2], c["z"].astype(np.float32))
+    pd = poly.GetPointData()
+    for k in ["density", "pressure", "phi", "id"]:
+        np.testing.assert_array_equal(vtk_to_numpy(pd.GetArray(k)), c[k].astype(np.float32), err_msg=k)
+    t = vtk_to_numpy(poly.GetFieldData().GetArray("TimeValue"))
+    assert t[0] == pytest.approx(0.01)
