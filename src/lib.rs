@@ -5,6 +5,7 @@
 //! physical parameters) -> `solver` (GPU via wgpu, CPU reference in f64) -> `record`
 //! (MCAP write/read) -> `inspect`, `check` and `render` (pictures of a log).
 
+pub mod bench;
 pub mod check;
 pub mod cli;
 pub mod error;

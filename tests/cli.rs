@@ -246,3 +246,24 @@ fn killed_run_is_recovered_by_inspect_replay_and_export() {
     // The foxglove channel is in the first chunk with the others, so it survives too.
     assert!(log.channels().iter().any(|c| c.topic == "/foxglove/particles" && c.message_count as usize >= frames.len() - 1));
 }
+
+/// `--profile N`: the solver state's size and a per-pass table whose passes include the
+/// SPH ones, on both backends (GPU timestamps on lavapipe, the wall clock on the CPU).
+#[test]
+fn profile_reports_memory_and_every_pass() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = repo().join("tests/data/tiny_dam_break.toml");
+    for backend in ["gpu", "cpu"] {
+        let o = powder(dir.path(), &["simulate", scene.to_str().unwrap(), "-o", "p.mcap", "--until", "0.002", "--backend", backend, "--quiet", "--profile", "3"]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let out = String::from_utf8_lossy(&o.stdout).into_owned();
+        let per: f64 = out
+            .lines()
+            .find_map(|l| l.strip_prefix("solver state: ")?.split(", ").nth(1)?.split(' ').next()?.parse().ok())
+            .unwrap_or_else(|| panic!("{backend}: no solver state line in {out}"));
+        assert!(per > 20.0 && per < 10_000.0, "{backend}: {per} bytes per particle");
+        for pass in ["density", "forces", "total"] {
+            assert!(out.lines().any(|l| l.trim_start().starts_with(pass)), "{backend}: no {pass} in {out}");
+        }
+    }
+}

@@ -12,23 +12,7 @@ mod common;
 use common::*;
 use powder::scene::resolve::Overrides;
 
-fn experiment() -> Vec<(f64, f64)> {
-    let text = std::fs::read_to_string(repo().join("tests/data/martin_moyce_1952_front.csv")).unwrap();
-    text.lines()
-        .filter(|l| !l.starts_with('#') && !l.starts_with('T'))
-        .filter_map(|l| {
-            let mut it = l.split(',').map(|v| v.trim().parse::<f64>());
-            Some((it.next()?.ok()?, it.next()?.ok()?))
-        })
-        .collect()
-}
-
-/// Linear interpolation of (t, value) samples.
-fn interp(samples: &[(f64, f64)], t: f64) -> f64 {
-    let k = samples.partition_point(|s| s.0 < t).clamp(1, samples.len() - 1);
-    let (a, b) = (samples[k - 1], samples[k]);
-    a.1 + (b.1 - a.1) * (t - a.0) / (b.0 - a.0)
-}
+use powder::bench::reference::{GATE_SHIFT, interp, martin_moyce};
 
 #[test]
 fn front_follows_martin_moyce() {
@@ -44,8 +28,8 @@ fn front_follows_martin_moyce() {
     let front: Vec<(f64, f64)> = diags.iter().map(|d| (d.t * t_scale, d.front_position / a)).collect();
 
     let mut worst: f64 = 0.0;
-    const SHIFT: f64 = 0.175;
-    for (t_exp, z_exp) in experiment().into_iter().filter(|&(t, _)| t > SHIFT && t <= 3.0) {
+    const SHIFT: f64 = GATE_SHIFT;
+    for (t_exp, z_exp) in martin_moyce().into_iter().filter(|&(t, _)| t > SHIFT && t <= 3.0) {
         let z = interp(&front, t_exp - SHIFT);
         let err = (z - z_exp) / z_exp;
         eprintln!("T = {t_exp:.2}: Z sim {z:.3}, experiment {z_exp:.2}, error {:+.1} %", err * 100.0);

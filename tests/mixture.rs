@@ -7,61 +7,16 @@ use common::*;
 use powder::scene::resolve::Overrides;
 use powder::solver::cpu::CpuSolver;
 
-/// A fully periodic box of air and snow, at rest, without gravity: `[[fluid]]` fills
-/// x < `split` with phi = 1, ambient air the rest. 40 x 6 x 6 particles at dx = 1 cm.
+/// A fully periodic box of air and snow, at rest, without gravity: snow (phi = 1) fills
+/// x < 0.2 m, ambient air the rest; 40 x 6 x 6 particles at dx = 1 cm (the bench's
+/// diffusion scene at 20 particles across the snow).
 fn diffusion_scene(kappa: f64, end: f64) -> String {
-    format!(
-        r#"
-name = "Fick diffusion of a phi step"
-[domain]
-min = [0.0, 0.0, 0.0]
-max = [0.4, 0.06, 0.06]
-periodic = [true, true, true]
-[gravity]
-vector = [0.0, 0.0, 0.0]
-[mixture]
-snow_density = 2.0
-snow_viscosity = 1e-4
-air_density = 1.0
-air_viscosity = 1e-4
-diffusivity = {kappa}
-coupling = false
-log_laplacian = false
-ambient_air = true
-[[fluid]]
-min = [0.0, 0.0, 0.0]
-max = [0.2, 0.06, 0.06]
-phi = 1.0
-[resolution]
-spacing = 0.01
-[numerics]
-sound_speed = 1.0
-[output]
-end_time = {end}
-frame_every = {end}
-"#
-    )
+    powder::bench::study::diffusion_text(20, kappa, end)
 }
 
 /// phi(x, t) for phi = 1 on (0, L/2) of a period L, phi = 0 elsewhere: a sum of erf images.
 fn erf_solution(x: f64, t: f64, kappa: f64, period: f64) -> f64 {
-    let s = (4.0 * kappa * t).sqrt();
-    let mut phi = 0.0;
-    for n in -3..=3 {
-        let shift = n as f64 * period;
-        phi += 0.5 * (libm_erf((x - shift) / s) - libm_erf((x - 0.5 * period - shift) / s));
-    }
-    phi
-}
-
-/// erf to ~1e-7 (Abramowitz & Stegun 7.1.26), enough for a profile checked at 1e-2.
-fn libm_erf(x: f64) -> f64 {
-    let t = 1.0 / (1.0 + 0.3275911 * x.abs());
-    let y = 1.0
-        - (((((1.061405429 * t - 1.453152027) * t) + 1.421413741) * t - 0.284496736) * t + 0.254829592)
-            * t
-            * (-x * x).exp();
-    if x >= 0.0 { y } else { -y }
+    powder::bench::reference::erf_step(x, t, kappa, period)
 }
 
 fn diffusion_error(which: Which) -> (f64, f64, f64) {

@@ -43,24 +43,25 @@ pub(crate) struct Canvas {
     pub(crate) px: Vec<u8>,
 }
 
-/// A rectangle of the canvas and the data range it shows.
+/// A rectangle of the canvas and the data range it shows (also `powder bench`'s plots,
+/// which pass log10 of their data).
 #[derive(Clone, Copy)]
-struct Frame {
-    x0: usize,
-    x1: usize,
-    y0: usize,
-    y1: usize,
-    t0: f64,
-    t1: f64,
-    v0: f64,
-    v1: f64,
+pub(crate) struct Frame {
+    pub(crate) x0: usize,
+    pub(crate) x1: usize,
+    pub(crate) y0: usize,
+    pub(crate) y1: usize,
+    pub(crate) t0: f64,
+    pub(crate) t1: f64,
+    pub(crate) v0: f64,
+    pub(crate) v1: f64,
 }
 
 impl Frame {
-    fn x(&self, t: f64) -> f64 {
+    pub(crate) fn x(&self, t: f64) -> f64 {
         self.x0 as f64 + (t - self.t0) / (self.t1 - self.t0) * (self.x1 - self.x0) as f64
     }
-    fn y(&self, v: f64) -> f64 {
+    pub(crate) fn y(&self, v: f64) -> f64 {
         let v = v.clamp(self.v0, self.v1);
         self.y1 as f64 - (v - self.v0) / (self.v1 - self.v0) * (self.y1 - self.y0) as f64
     }
@@ -93,7 +94,7 @@ impl Canvas {
         }
     }
 
-    fn outline(&mut self, f: &Frame, c: Rgb) {
+    pub(crate) fn outline(&mut self, f: &Frame, c: Rgb) {
         for x in f.x0..=f.x1 {
             self.set(x as i64, f.y0 as i64, c);
             self.set(x as i64, f.y1 as i64, c);
@@ -105,7 +106,7 @@ impl Canvas {
     }
 
     /// A line `thick` pixels wide (Bresenham), clipped to the frame.
-    fn line(&mut self, f: &Frame, a: (f64, f64), b: (f64, f64), c: Rgb, thick: i64) {
+    pub(crate) fn line(&mut self, f: &Frame, a: (f64, f64), b: (f64, f64), c: Rgb, thick: i64) {
         if ![a.0, a.1, b.0, b.1].iter().all(|v| v.is_finite()) {
             return;
         }
@@ -142,7 +143,7 @@ impl Canvas {
         }
     }
 
-    fn marker(&mut self, p: (f64, f64), r: i64, c: Rgb) {
+    pub(crate) fn marker(&mut self, p: (f64, f64), r: i64, c: Rgb) {
         if !(p.0.is_finite() && p.1.is_finite()) {
             return;
         }
@@ -185,7 +186,7 @@ impl Canvas {
         self.text(x_end.saturating_sub(8 * s.len()), y, s, c);
     }
 
-    fn text_center(&mut self, x_mid: usize, y: usize, s: &str, c: Rgb) {
+    pub(crate) fn text_center(&mut self, x_mid: usize, y: usize, s: &str, c: Rgb) {
         self.text(x_mid.saturating_sub(4 * s.len()), y, s, c);
     }
 

@@ -32,6 +32,8 @@ pub enum Command {
     Render(crate::render::RenderArgs),
     /// Send a log to the Rerun viewer (a running one, a spawned one, or an .rrd file).
     Replay(crate::replay::ReplayArgs),
+    /// Measure speed against accuracy: a named study of scenes, resolutions and options.
+    Bench(crate::bench::BenchArgs),
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -129,6 +131,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Golden(a) => crate::check::run_golden(&a),
         Command::Render(a) => crate::render::run(&a),
         Command::Replay(a) => crate::replay::run(&a),
+        Command::Bench(a) => crate::bench::run(&a),
     }
 }
 

@@ -95,6 +95,15 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         );
     }
     if let Some(steps) = args.profile {
+        let bytes = backend.memory_bytes();
+        let particles = (res.fluid_particles + res.wall_particles).max(1);
+        println!(
+            "solver state: {:.1} MB, {:.0} bytes per particle ({} fluid + {} wall)",
+            bytes as f64 / 1e6,
+            bytes as f64 / particles as f64,
+            res.fluid_particles,
+            res.wall_particles
+        );
         match backend.profile(summary.t, steps)? {
             Some(costs) => print!("{}", costs.table()),
             None => eprintln!("powder: --profile: this backend cannot time its passes (no GPU timestamp queries on {})", info.adapter),

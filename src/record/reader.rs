@@ -703,38 +703,62 @@ impl LogReader {
     /// back with empty data (their times only).
     fn read_topic_in(&self, topic: &str, window: Option<(u64, u64)>, keep_data: bool) -> Result<Vec<RawMessage>> {
         let ids = self.channel_ids(topic);
+        let mut out = Vec::new();
+        self.visit_chunks(&ids, &BTreeSet::new(), window, keep_data, |mine| {
+            out.extend(mine.into_iter().map(|(_, m)| m));
+            Ok(std::ops::ControlFlow::Continue(()))
+        })?;
+        out.sort_by_key(|m| (m.log_time, m.sequence));
+        Ok(out)
+    }
+
+    /// Visits, in file order, every chunk that may hold messages of the channels `ids` with
+    /// log time in `window` (ns, inclusive; channels in `any_time` are taken whatever their
+    /// time), and hands `f` that chunk's matching messages sorted by (log time, sequence),
+    /// with their channel ids. One chunk is decompressed at a time. Without a summary, a
+    /// chunk that fails to decode ends the visit (what came before stands); with one, it is
+    /// an error. Records what was read in [`LogReader::last_read_cost`].
+    fn visit_chunks(
+        &self,
+        ids: &BTreeSet<u16>,
+        any_time: &BTreeSet<u16>,
+        window: Option<(u64, u64)>,
+        keep_data: bool,
+        mut f: impl FnMut(Vec<(u16, RawMessage)>) -> Result<std::ops::ControlFlow<()>>,
+    ) -> Result<()> {
+        if ids.is_empty() {
+            self.last_cost.set(ReadCost::default());
+            return Ok(());
+        }
         let inside = |t: u64| window.is_none_or(|(a, b)| a <= t && t <= b);
         let mut cost = ReadCost::default();
-        let mut out = Vec::new();
-        if !ids.is_empty() {
+        let result = (|| {
             for c in &self.chunks {
                 if let Some(counts) = &c.counts
                     && !counts.keys().any(|k| ids.contains(k))
                 {
                     continue;
                 }
-                if window.is_some_and(|(a, b)| c.end_ns < a || c.start_ns > b) {
+                let timeless =
+                    !any_time.is_empty() && c.counts.as_ref().is_none_or(|m| m.keys().any(|k| any_time.contains(k)));
+                if !timeless && window.is_some_and(|(a, b)| c.end_ns < a || c.start_ns > b) {
                     continue;
                 }
                 cost.chunks += 1;
                 cost.bytes += c.length;
                 let mut mine = Vec::new();
-                let result = for_each_record(&self.map, c, |r| {
+                let decoded = for_each_record(&self.map, c, |r| {
                     if let Record::Message { header, data } = r
                         && ids.contains(&header.channel_id)
-                        && inside(header.log_time)
+                        && (any_time.contains(&header.channel_id) || inside(header.log_time))
                     {
-                        mine.push(RawMessage {
-                            log_time: header.log_time,
-                            sequence: header.sequence,
-                            data: if keep_data { data.into_owned() } else { Vec::new() },
-                        });
+                        let data = if keep_data { data.into_owned() } else { Vec::new() };
+                        mine.push((header.channel_id, RawMessage { log_time: header.log_time, sequence: header.sequence, data }));
                     }
                 });
-                match result {
-                    Ok(()) => out.append(&mut mine),
+                match decoded {
+                    Ok(()) => {}
                     Err(e) if self.integrity.summary => {
-                        self.last_cost.set(cost);
                         return Err(Error::Input(format!(
                             "{}: the chunk at byte {} is damaged ({e}); the log cannot be read",
                             self.path.display(),
@@ -743,11 +767,15 @@ impl LogReader {
                     }
                     Err(_) => break,
                 }
+                mine.sort_by_key(|(_, m)| (m.log_time, m.sequence));
+                if f(mine)?.is_break() {
+                    break;
+                }
             }
-        }
+            Ok(())
+        })();
         self.last_cost.set(cost);
-        out.sort_by_key(|m| (m.log_time, m.sequence));
-        Ok(out)
+        result
     }
 
     /// The whole diagnostics curve, in time order. Reads only chunks that hold
@@ -809,57 +837,22 @@ impl LogReader {
         add(what.frames, TOPIC_PARTICLES, PARTICLE_MESSAGE_ENCODING)?;
         add(what.boundary, TOPIC_BOUNDARY, PARTICLE_MESSAGE_ENCODING)?;
         let window_ns = window.map(|(a, b)| (time_to_ns(a.max(0.0)), time_to_ns(b.max(0.0))));
-        let mut cost = ReadCost::default();
-        for c in &self.chunks {
-            if let Some(counts) = &c.counts
-                && !counts.keys().any(|k| wanted.contains_key(k))
-            {
-                continue;
-            }
-            let holds_boundary = what.boundary
-                && c.counts.as_ref().is_none_or(|m| m.keys().any(|k| wanted.get(k) == Some(&TOPIC_BOUNDARY)));
-            if !holds_boundary && window_ns.is_some_and(|(a, b)| c.end_ns < a || c.start_ns > b) {
-                continue;
-            }
-            cost.chunks += 1;
-            cost.bytes += c.length;
-            let mut mine: Vec<(&'static str, RawMessage)> = Vec::new();
-            let result = for_each_record(&self.map, c, |r| {
-                if let Record::Message { header, data } = r
-                    && let Some(&topic) = wanted.get(&header.channel_id)
-                    && (topic == TOPIC_BOUNDARY
-                        || window_ns.is_none_or(|(a, b)| a <= header.log_time && header.log_time <= b))
-                {
-                    mine.push((topic, RawMessage { log_time: header.log_time, sequence: header.sequence, data: data.into_owned() }));
-                }
-            });
-            match result {
-                Ok(()) => {}
-                Err(e) if self.integrity.summary => {
-                    self.last_cost.set(cost);
-                    return Err(Error::Input(format!(
-                        "{}: the chunk at byte {} is damaged ({e}); the log cannot be read",
-                        self.path.display(),
-                        c.offset
-                    )));
-                }
-                Err(_) => break,
-            }
-            mine.sort_by_key(|(_, m)| (m.log_time, m.sequence));
-            for (topic, m) in mine {
+        let ids: BTreeSet<u16> = wanted.keys().copied().collect();
+        let any_time: BTreeSet<u16> = wanted.iter().filter(|(_, t)| **t == TOPIC_BOUNDARY).map(|(k, _)| *k).collect();
+        self.visit_chunks(&ids, &any_time, window_ns, true, |mine| {
+            for (channel, m) in mine {
+                let topic = wanted[&channel];
                 let msg = match topic {
                     TOPIC_DIAGNOSTICS => LogMessage::Diagnostics(self.decode_diagnostics(&m)?),
                     TOPIC_PARTICLES => LogMessage::Frame(self.decode_frame(topic, &m)?),
                     _ => LogMessage::Boundary(self.decode_frame(topic, &m)?),
                 };
                 if f(msg)?.is_break() {
-                    self.last_cost.set(cost);
-                    return Ok(());
+                    return Ok(std::ops::ControlFlow::Break(()));
                 }
             }
-        }
-        self.last_cost.set(cost);
-        Ok(())
+            Ok(std::ops::ControlFlow::Continue(()))
+        })
     }
 
     fn decode_all(&self, topic: &str) -> Result<Vec<ParticleFrame>> {

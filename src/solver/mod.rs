@@ -63,6 +63,11 @@ pub trait Backend {
     fn profile(&mut self, _t: f64, _steps: u32) -> Result<Option<PassCosts>> {
         Ok(None)
     }
+    /// Bytes the solver's state occupies: every GPU buffer allocated, or the heap arrays
+    /// of the CPU solver (what `powder bench` reports per particle).
+    fn memory_bytes(&self) -> u64 {
+        0
+    }
 }
 
 /// Mean cost of each pass per step, in step order.

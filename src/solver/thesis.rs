@@ -275,6 +275,15 @@ impl ThesisSolver {
 }
 
 impl Backend for ThesisSolver {
+    fn memory_bytes(&self) -> u64 {
+        fn b<T>(v: &Vec<T>) -> u64 {
+            (v.capacity() * std::mem::size_of::<T>()) as u64
+        }
+        b(&self.pos) + b(&self.vel) + b(&self.acc) + b(&self.mass) + b(&self.rho0) + b(&self.rho_r) + b(&self.rho)
+            + b(&self.p) + b(&self.alpha) + b(&self.drho) + b(&self.keys) + b(&self.perm) + b(&self.cells.first)
+            + b(&self.sorted) + b(&self.ids) + b(&self.phi) + b(&self.volume) + b(&self.wall_pos)
+    }
+
     fn info(&self) -> BackendInfo {
         BackendInfo {
             name: "cpu".into(),

@@ -319,6 +319,21 @@ impl CpuSolver {
 }
 
 impl Backend for CpuSolver {
+    fn memory_bytes(&self) -> u64 {
+        fn b<T>(v: &Vec<T>) -> u64 {
+            (v.capacity() * std::mem::size_of::<T>()) as u64
+        }
+        let coords = |c: &Coords| b(&c.x) + b(&c.y) + b(&c.z);
+        let lists: u64 = self.lists.chunks.iter().map(|c| c.fluid.heap_bytes() + c.wall.heap_bytes()).sum();
+        b(&self.pos) + b(&self.vel) + b(&self.acc) + b(&self.id) + b(&self.sigma) + b(&self.volume)
+            + b(&self.rho) + b(&self.p) + b(&self.phi) + b(&self.dphi) + b(&self.alpha)
+            + b(&self.cells.first) + b(&self.order) + lists + b(&self.keys) + b(&self.perm)
+            + b(&self.gathered) + b(&self.gathered_id) + b(&self.gathered_phi)
+            + coords(&self.coords) + coords(&self.wall_coords) + b(&self.wall_pos) + b(&self.wall_id)
+            + b(&self.wall_cells.first) + b(&self.wall_near) + b(&self.wall_p) + b(&self.wall_rho)
+            + b(&self.wall_vel) + b(&self.wall_phi)
+    }
+
     fn info(&self) -> BackendInfo {
         BackendInfo {
             name: "cpu".into(),

@@ -497,6 +497,13 @@ pub struct Pairs {
     end: Vec<u32>,
 }
 
+impl Pairs {
+    /// Heap bytes of the lists (memory accounting).
+    pub fn heap_bytes(&self) -> u64 {
+        (self.j.capacity() * 4 + self.r.capacity() * 8 + self.dw.capacity() * 8 + self.end.capacity() * 4) as u64
+    }
+}
+
 impl NeighborLists {
     /// Sizes the chunks for `n` particles (contents are rebuilt by `density`).
     pub fn resize(&mut self, n: usize) {

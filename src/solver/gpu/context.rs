@@ -49,6 +49,8 @@ pub struct GpuContext {
     /// The device can write GPU timestamps in compute passes (per-pass cost).
     pub timestamps: bool,
     errors: Arc<Mutex<ErrorSink>>,
+    /// Bytes of the buffers made through this context (memory per particle in bench).
+    allocated: std::sync::atomic::AtomicU64,
 }
 
 const NO_ADAPTER: &str = "no GPU adapter found: install Mesa's lavapipe (apt-get install \
@@ -141,6 +143,7 @@ impl GpuContext {
             limits,
             timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),
             errors,
+            allocated: std::sync::atomic::AtomicU64::new(0),
         })
     }
 
@@ -174,8 +177,19 @@ impl GpuContext {
         ))
     }
 
+    fn count(&self, bytes: u64) {
+        self.allocated.fetch_add(bytes, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// Bytes of every buffer made through this context so far (staging buffers of
+    /// readbacks excluded: they live only for the copy).
+    pub fn allocated_bytes(&self) -> u64 {
+        self.allocated.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
     /// An uninitialised (zeroed) storage buffer, usable as copy source and destination.
     pub fn storage_buffer(&self, label: &str, size_bytes: u64) -> wgpu::Buffer {
+        self.count(size_bytes);
         self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
             size: size_bytes,
@@ -188,6 +202,7 @@ impl GpuContext {
 
     /// A storage buffer (STORAGE | COPY_SRC | COPY_DST) holding `data`.
     pub fn storage_buffer_init<T: Pod>(&self, label: &str, data: &[T]) -> wgpu::Buffer {
+        self.count(std::mem::size_of_val(data) as u64);
         self.device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(label),
@@ -202,6 +217,7 @@ impl GpuContext {
     /// `std::slice::from_ref(&value)`). The caller keeps WGSL's uniform layout rules (16-byte
     /// struct alignment).
     pub fn uniform_buffer_init<T: Pod>(&self, label: &str, data: &[T]) -> wgpu::Buffer {
+        self.count(std::mem::size_of_val(data) as u64);
         self.device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(label),

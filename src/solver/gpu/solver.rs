@@ -443,6 +443,10 @@ fn nonempty<T: Copy>(v: &[T], fill: T) -> Vec<T> {
 }
 
 impl Backend for GpuSolver {
+    fn memory_bytes(&self) -> u64 {
+        self.ctx.allocated_bytes()
+    }
+
     fn info(&self) -> BackendInfo {
         let i = &self.ctx.adapter_info;
         BackendInfo {

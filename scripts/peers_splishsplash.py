@@ -1,0 +1,245 @@
+"""powder beside SPlisHSPlasH (PyPI pysplishsplash: its WCSPH and DFSPH) on the same dam break,
+at the same particle count, on the same machine, in one run.
+
+The scene is examples/dam_break.toml (Martin & Moyce 1952, a = 2.25 in, column a x 2a in a
+5a x 2.5a tank) as a slab N layers deep. powder runs it with periodic slab faces;
+SPlisHSPlasH has no periodic boundaries, so its slab has walls (boundary particles, Akinci
+et al. 2012) at both faces. Both are scored by the largest relative error of the front against
+Martin & Moyce (simulated time shifted by the gate's +0.175, as in tests/dam_break.rs).
+Timing: SPlisHSPlasH's steps only (its scene set-up and this script's front sampling
+excluded); powder's is `simulate`'s own wall time for the run, which also holds its
+readback and log writing (about 1 % of it, see `powder bench`).
+
+Settings: powder as bundled (and its front, like SPlisHSPlasH's here, is the largest x of
+any fluid particle) (Wendland C2, h = 1.3 dx, CFL 0.25 on its sound speed
+c0 = 10 sqrt(2 g 2a), alpha = 0.02). SPlisHSPlasH WCSPH with the same sound speed (stiffness
+B = rho0 c0^2 / 7, exponent 7) and the same fixed step as powder's CFL gives, so both take
+the same number of steps; DFSPH with its own CFL step (its point: far fewer, costlier steps).
+Viscosity: SPlisHSPlasH's standard (XSPH-type) viscosity 0.01, its default.
+
+    LD_PRELOAD=/lib/x86_64-linux-gnu/libGLdispatch.so.0 python3 scripts/peers_splishsplash.py [--n 14] [--layers 8] [--T 2]
+
+(the preload works around the wheel's bundled libGLdispatch clashing with Mesa's libGLX,
+which crashes the import; scripts/peers_splishsplash.sh sets it.) Prints a markdown table.
+"""
+
+import argparse
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+POWDER = REPO / "target" / "release" / "powder"
+A = 0.05715
+G = 9.81
+SHIFT = 0.175
+# SPlisHSPlasH's own dam-break scenes start the fluid block one particle diameter from the
+# walls; its lattice then sits GAP = 3 radii further from them than powder's (which starts
+# half a spacing from a wall). With less, the particles in the floor's corners start
+# overdense (Akinci boundary particles) and squirt ahead as a thin jet. The front is
+# measured from the column's own back face, so the shift does not enter the error.
+GAP = float(os.environ.get("PEERS_GAP", "3"))
+
+
+def experiment():
+    rows = []
+    for line in (REPO / "tests" / "data" / "martin_moyce_1952_front.csv").read_text().splitlines():
+        if line.startswith("#") or line.startswith("T"):
+            continue
+        t, z = line.split(",")[:2]
+        rows.append((float(t), float(z)))
+    return rows
+
+
+SAMPLES = 60
+# The second front: the x that all but this share of the fluid particles stay behind. A
+# thin jet of a few particles racing ahead along the floor leads the largest-x front but not
+# the front Martin & Moyce filmed.
+JET_SHARE = 0.01
+
+
+def fronts(xs, half):
+    """(largest x, the (1 - JET_SHARE) quantile of x) of particle centres, plus half a
+    spacing: the edge of the particle, as powder's front_position diagnostic counts it (the
+    column starts with its front at x = a)."""
+    xs = sorted(xs)
+    return xs[-1] + half, xs[min(len(xs) - 1, int((1 - JET_SHARE) * len(xs)))] + half
+
+
+def front_error(samples):
+    """samples: (t [s], front x [m]) -> max relative error vs Martin & Moyce."""
+    scale = math.sqrt(2 * G / A)
+    pts = sorted((t * scale, x / A) for t, x in samples)
+    worst = 0.0
+    for t_exp, z_exp in experiment():
+        t = t_exp - SHIFT
+        if t_exp <= SHIFT or t_exp > 3.0 or t > pts[-1][0] + 1e-9:
+            continue
+        k = max(1, min(len(pts) - 1, next((i for i, p in enumerate(pts) if p[0] >= t), len(pts) - 1)))
+        (t0, z0), (t1, z1) = pts[k - 1], pts[k]
+        z = z0 + (z1 - z0) * (t - t0) / (t1 - t0)
+        worst = max(worst, abs(z - z_exp) / z_exp)
+    return worst
+
+
+def powder_run(backend, n, layers, until, work):
+    dx = A / n
+    text = (REPO / "examples" / "dam_break.toml").read_text()
+    text = text.replace("spacing = 0.0028575", f"spacing = {dx!r}")
+    depth = layers * dx
+    text = text.replace("max = [0.28575, 0.142875, 0.02]", f"max = [0.28575, 0.142875, {depth!r}]")
+    text = text.replace("max = [0.05715, 0.1143, 0.02]", f"max = [0.05715, 0.1143, {depth!r}]")
+    scene = work / "dam.toml"
+    scene.write_text(text)
+    log = work / f"powder-{backend}.mcap"
+    env = dict(os.environ, WGPU_BACKEND=os.environ.get("WGPU_BACKEND", "vulkan"))
+    every = until / SAMPLES
+    proc = subprocess.run([str(POWDER), "simulate", str(scene), "-o", str(log), "--until", repr(until),
+                           "--backend", backend, "--frame-every", repr(every)],
+                          capture_output=True, text=True, env=env, check=True)
+    m = re.search(r"(\d+) fluid \+ \d+ wall particles, (\d+) steps to t = [0-9.]+ s in ([0-9.]+) s", proc.stderr)
+    fluid, steps, wall = int(m.group(1)), int(m.group(2)), float(m.group(3))
+    # The fronts of each frame, from powder's own frame export.
+    largest, bulk = [], []
+    for k in range(SAMPLES + 1):
+        out = work / "frame.csv"
+        subprocess.run([str(POWDER), "inspect", str(log), "--frame", repr(k * every), "--out", str(out)],
+                       capture_output=True, check=True)
+        lines = out.read_text().splitlines()
+        col = lines[0].split(",").index("x")
+        hi, q = fronts([float(l.split(",")[col]) for l in lines[1:]], 0.5 * dx)
+        largest.append((k * every, hi))
+        bulk.append((k * every, q))
+    return {"code": f"powder {backend}", "fluid": fluid, "steps": steps, "wall": wall,
+            "error": front_error(largest), "error_bulk": front_error(bulk)}
+
+
+def splishsplash_scene(method, n, layers, until, dt):
+    dx = A / n
+    r = dx / 2
+    depth = layers * dx
+    c0 = 10 * math.sqrt(2 * G * 2 * A)
+    config = {
+        "particleRadius": r,
+        "numberOfStepsPerRenderUpdate": 1,
+        "simulationMethod": method,
+        "gravitation": [0, -G, 0],
+        "stopAt": until,
+        # Akinci et al. 2012 boundary particles, as its WCSPH scenes use. (Its default, the
+        # volume maps of Bender et al. 2019, gave the fluid in the corners of this thin slab
+        # three times the rest density at the start.)
+        "boundaryHandlingMethod": 0,
+        "enableVTKExport": False,
+        "enablePartioExport": False,
+    }
+    if method == 0:  # WCSPH: powder's sound speed and step
+        config.update({"cflMethod": 0, "timeStepSize": dt,
+                       "WCSPH": {"stiffness": 1000.0 * c0 * c0 / 7.0, "exponent": 7}})
+    else:  # DFSPH: its own CFL step
+        config.update({"cflMethod": 1, "cflFactor": 1, "cflMaxTimeStepSize": 0.001, "timeStepSize": 0.0001})
+    # The tank 5a x 2.5a x depth; UnitBox is centred on the origin, mapInvert keeps the fluid inside.
+    # The slab is 2 GAP r deeper than powder's, so the lattice keeps GAP r from its faces too.
+    L, H, D = 5 * A, 2.5 * A, depth + 2 * GAP * r
+    return {
+        "Configuration": config,
+        "Materials": [{"id": "Fluid", "density0": 1000, "viscosityMethod": 1,
+                       "Standard viscosity": {"viscosity": 0.01}}],
+        "RigidBodies": [{
+            "geometryFile": str(Path(sys.executable).parent / "data" / "models" / "UnitBox.obj"),
+            "translation": [L / 2, H / 2, D / 2], "rotationAxis": [1, 0, 0], "rotationAngle": 0,
+            "scale": [L, H, D], "color": [0.1, 0.4, 0.6, 1.0], "isDynamic": False, "isWall": True,
+            "mapInvert": True, "mapThickness": 0.0,
+            # One volume-map cell per particle spacing (finer costs minutes to build).
+            "mapResolution": [round(L / dx), round(H / dx), 2 * layers],
+        }],
+        # SPlisHSPlasH fills a block with a lattice one diameter in from its faces: this
+        # block gives the same n x 2n x layers lattice as powder's.
+        "FluidBlocks": [{"denseMode": 0, "start": [-r, -r, -r], "end": [A + r, 2 * A + r, depth + r],
+                         "translation": [GAP * r, GAP * r, GAP * r], "scale": [1, 1, 1]}],
+    }
+
+
+def splishsplash_run(method, n, layers, until, dt, work):
+    import pysplishsplash as sph  # noqa: E402 (needs the LD_PRELOAD above)
+
+    name = {0: "WCSPH", 4: "DFSPH"}[method]
+    r = A / n / 2
+    scene = work / f"sph-{name}.json"
+    scene.write_text(json.dumps(splishsplash_scene(method, n, layers, until, dt), indent=1))
+    base = sph.Exec.SimulatorBase()
+    base.init(sceneFile=str(scene), programName="powder peers", useCache=False, outputDir=str(work / name),
+              initialPause=False, useGui=False, stopAt=until)
+    # Called after every step: count it, sample the front now and then, and keep the time
+    # spent here out of the solver's.
+    state = {"steps": 0, "samples": [], "bulk": [], "next": 0.0, "in_cb": 0.0, "first": None, "last": None}
+    every = until / SAMPLES
+
+    def after_step():
+        t0 = time.perf_counter()
+        state["steps"] += 1
+        # The solver's time runs from the end of the first step to the end of the last: the
+        # set-up (volume map) that runSimulation does before its first step stays out.
+        if state["first"] is None:
+            state["first"] = t0
+            state["in_cb"] = 0.0
+        state["last"] = t0
+        tm = sph.TimeManager.getCurrent()
+        if tm.getTime() >= state["next"]:
+            fluid = sph.Simulation.getCurrent().getFluidModel(0)
+            hi, q = fronts([fluid.getPosition(i)[0] - GAP * r for i in range(fluid.numActiveParticles())], r)
+            state["samples"].append((tm.getTime(), hi))
+            state["bulk"].append((tm.getTime(), q))
+            state["next"] += every
+        state["in_cb"] += time.perf_counter() - t0
+
+    base.setTimeStepCB(after_step)
+    base.initSimulation()
+    count = sph.Simulation.getCurrent().getFluidModel(0).numActiveParticles()
+    base.runSimulation()
+    # Steps after the first one, and the time they took less the callback's own.
+    steps = state["steps"] - 1
+    solver_s = state["last"] - state["first"] - state["in_cb"]
+    base.cleanup()
+    return {"code": f"SPlisHSPlasH {name}", "fluid": count, "steps": steps, "wall": solver_s,
+            "error": front_error(state["samples"]), "error_bulk": front_error(state["bulk"])}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--n", type=int, default=14, help="particles across the column width a")
+    ap.add_argument("--layers", type=int, default=8, help="slab depth in particle spacings")
+    ap.add_argument("--T", type=float, default=2.0, help="end time T = t sqrt(2g/a)")
+    ap.add_argument("--gpu", action="store_true", help="also run powder's GPU path")
+    args = ap.parse_args()
+    until = args.T / math.sqrt(2 * G / A)
+    with tempfile.TemporaryDirectory() as d:
+        work = Path(d)
+        rows = [powder_run("cpu", args.n, args.layers, until, work)]
+        if args.gpu:
+            rows.append(powder_run("gpu", args.n, args.layers, until, work))
+        # powder's mean step: SPlisHSPlasH's WCSPH takes the same one.
+        dt = until / rows[0]["steps"]
+        rows.append(splishsplash_run(0, args.n, args.layers, until, dt, work))
+        rows.append(splishsplash_run(4, args.n, args.layers, until, dt, work))
+    cpu = rows[0]
+    print(f"dam break, a/{args.n}, slab {args.layers} layers, T = {args.T} (t = {until:.4f} s); "
+          f"machine: {os.cpu_count()} logical CPUs")
+    print()
+    print(f"| code | fluid particles | steps | solver wall s | particle-steps/s | vs powder cpu | "
+          f"front error (largest x) | front error ({100 * (1 - JET_SHARE):g} % of particles behind) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        rate = r["fluid"] * r["steps"] / r["wall"]
+        base_rate = cpu["fluid"] * cpu["steps"] / cpu["wall"]
+        print(f"| {r['code']} | {r['fluid']} | {r['steps']} | {r['wall']:.2f} | {rate:.3e} | "
+              f"{rate / base_rate:.2f}x | {100 * r['error']:.1f} % | {100 * r['error_bulk']:.1f} % |")
+
+
+if __name__ == "__main__":
+    main()

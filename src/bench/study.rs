@@ -1,0 +1,279 @@
+//! The named studies of `powder bench`: which scenes, at which resolutions, with which
+//! solver options, on which backends, scored against what.
+//!
+//! Each study has a resolution series of its base options (for the convergence order) on
+//! every backend asked for, and one run per option variant at the middle resolution (for
+//! the speed/accuracy trade of that option). Periodic slab depths are set to a whole number
+//! of spacings deep enough for the kernel support at every resolution and smoothing ratio,
+//! so the resolution is the only thing a series changes.
+
+use crate::scene::{Formulation, KernelKind, Scene};
+
+/// How big a study runs.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Size {
+    /// Seconds: two coarse resolutions, short runs (CI).
+    Smoke,
+    /// Minutes on a laptop: three resolutions.
+    Small,
+    /// Four resolutions, full run times.
+    Full,
+}
+
+/// What a run is scored against.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Metric {
+    /// Largest relative error of the front vs Martin & Moyce (1952); column width a [m].
+    DamBreakFront { a: f64 },
+    /// Worst layer pressure deviation from rho g (H - y), relative to rho g H.
+    Hydrostatic,
+    /// RMS phi deviation from the erf solution.
+    Diffusion { kappa: f64, period: f64 },
+}
+
+impl Metric {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Metric::DamBreakFront { .. } => "front error vs Martin & Moyce (max rel.)",
+            Metric::Hydrostatic => "pressure error vs rho g (H - y) (max, of rho g H)",
+            Metric::Diffusion { .. } => "phi error vs erf (rms)",
+        }
+    }
+}
+
+/// Which backend runs a case.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BackendChoice {
+    Gpu,
+    Cpu,
+}
+
+impl BackendChoice {
+    pub fn name(self) -> &'static str {
+        match self {
+            BackendChoice::Gpu => "gpu",
+            BackendChoice::Cpu => "cpu",
+        }
+    }
+}
+
+/// One run of a study.
+#[derive(Clone, Debug)]
+pub struct Case {
+    pub study: &'static str,
+    /// Short name of the variant: `base` or the option changed.
+    pub variant: String,
+    pub scene: Scene,
+    pub backend: BackendChoice,
+    /// Resolution as particles across the reference length (a column width, a depth).
+    pub across: u32,
+    /// Part of the resolution series (else an option variant).
+    pub series: bool,
+    pub until: f64,
+    pub metric: Metric,
+}
+
+impl Case {
+    pub fn label(&self) -> String {
+        format!("{}-{}-{}-n{}", self.study, self.variant, self.backend.name(), self.across)
+    }
+}
+
+/// Study names, for `--list` and error messages.
+pub const STUDIES: [(&str, &str); 4] = [
+    ("validation", "all of the below"),
+    ("dam-break", "Martin & Moyce dam break: resolution, kernel, smoothing ratio, CFL, viscosity, formulation, backend"),
+    ("hydrostatic", "tank at rest: resolution, CFL, backend"),
+    ("diffusion", "Fick mixing of a phi step vs erf: resolution, mixture terms, backend"),
+];
+
+const DAM_BREAK: &str = include_str!("../../examples/dam_break.toml");
+const HYDROSTATIC: &str = include_str!("../../examples/hydrostatic.toml");
+
+fn parse(text: &str, name: &str) -> Scene {
+    crate::scene::parse(text, name).expect("bundled scenes parse (tests/cli.rs runs them)")
+}
+
+/// Makes a periodic z axis `layers` spacings deep (domain and fluid blocks alike).
+fn slab(scene: &mut Scene, dx: f64, layers: u32) {
+    let depth = dx * layers as f64;
+    scene.domain.max[2] = scene.domain.min[2] + depth;
+    for f in &mut scene.fluid {
+        f.min[2] = scene.domain.min[2];
+        f.max[2] = scene.domain.max[2];
+    }
+}
+
+fn resolutions(size: Size, smoke: &[u32], small: &[u32], full: &[u32]) -> Vec<u32> {
+    match size {
+        Size::Smoke => smoke.to_vec(),
+        Size::Small => small.to_vec(),
+        Size::Full => full.to_vec(),
+    }
+}
+
+/// An option variant: name and the change it makes.
+type Variant = (&'static str, fn(&mut Scene), Option<BackendChoice>);
+
+/// Series on each backend, then variants at the middle resolution. A variant with a
+/// backend of its own (the thesis formulation runs on the CPU only) runs only there.
+fn cases(
+    study: &'static str,
+    backends: &[BackendChoice],
+    series: &[u32],
+    make: &dyn Fn(u32) -> Scene,
+    variants: &[Variant],
+    until: f64,
+    metric: &dyn Fn(&Scene) -> Metric,
+) -> Vec<Case> {
+    let mut out = Vec::new();
+    for &b in backends {
+        for &n in series {
+            let s = make(n);
+            out.push(Case { study, variant: "base".into(), metric: metric(&s), scene: s, backend: b, across: n, series: true, until });
+        }
+    }
+    let mid = series[series.len() / 2];
+    for (name, change, only) in variants {
+        for &b in backends {
+            if only.is_some_and(|o| o != b) {
+                continue;
+            }
+            let mut s = make(mid);
+            change(&mut s);
+            out.push(Case { study, variant: name.to_string(), metric: metric(&s), scene: s, backend: b, across: mid, series: false, until });
+        }
+        if let Some(o) = only
+            && !backends.contains(o)
+        {
+            // Runs on its own backend even when the study was asked for the other one.
+            let mut s = make(mid);
+            change(&mut s);
+            out.push(Case { study, variant: name.to_string(), metric: metric(&s), scene: s, backend: *o, across: mid, series: false, until });
+        }
+    }
+    out
+}
+
+fn dam_break(size: Size, backends: &[BackendChoice]) -> Vec<Case> {
+    let base = parse(DAM_BREAK, "examples/dam_break.toml");
+    let a = base.fluid[0].max[0] - base.fluid[0].min[0];
+    let make = move |n: u32| {
+        let mut s = base.clone();
+        let dx = a / n as f64;
+        s.resolution.spacing = Some(dx);
+        s.resolution.particles = None;
+        // 8 layers: the support 2h at smoothing ratio 1.6 spans 6.4 of them.
+        slab(&mut s, dx, 8);
+        s
+    };
+    let variants: Vec<Variant> = vec![
+        ("cubic-spline", |s| s.numerics.kernel = KernelKind::CubicSpline, None),
+        ("h-1.6dx", |s| s.numerics.smoothing_ratio = 1.6, None),
+        ("cfl-0.125", |s| s.numerics.cfl = 0.125, None),
+        ("laminar", |s| s.numerics.artificial_viscosity = 0.0, None),
+        ("thesis", |s| s.numerics.formulation = Formulation::Thesis, Some(BackendChoice::Cpu)),
+    ];
+    // T = t sqrt(2 g / a): 1.2 (smoke), 2 (small), 3 (full).
+    let t_of = |big_t: f64| big_t / (2.0 * 9.81 / a).sqrt();
+    let (series, until) = match size {
+        Size::Smoke => (resolutions(size, &[8, 10], &[], &[]), t_of(1.2)),
+        Size::Small => (resolutions(size, &[], &[10, 14, 20], &[]), t_of(2.0)),
+        Size::Full => (resolutions(size, &[], &[], &[10, 14, 20, 28]), t_of(3.0)),
+    };
+    cases("dam-break", backends, &series, &make, &variants, until, &|_| Metric::DamBreakFront { a })
+}
+
+fn hydrostatic(size: Size, backends: &[BackendChoice]) -> Vec<Case> {
+    let base = parse(HYDROSTATIC, "examples/hydrostatic.toml");
+    let depth = base.fluid[0].max[1] - base.fluid[0].min[1];
+    let end_time = base.output.end_time;
+    let make = move |n: u32| {
+        let mut s = base.clone();
+        let dx = depth / n as f64;
+        s.resolution.spacing = Some(dx);
+        s.resolution.particles = None;
+        slab(&mut s, dx, 6);
+        s
+    };
+    let variants: Vec<Variant> = vec![("cfl-0.125", |s| s.numerics.cfl = 0.125, None)];
+    let series = resolutions(size, &[8, 12], &[10, 14, 20], &[10, 14, 20, 28]);
+    // The gravity ramp is 0.1 s; the score averages the last 40 %.
+    let until = if size == Size::Smoke { 0.2 } else { end_time };
+    cases("hydrostatic", backends, &series, &make, &variants, until, &|_| Metric::Hydrostatic)
+}
+
+/// The Fick-diffusion box (also tests/mixture.rs's, at n = 20): periodic, 0.4 m long, snow
+/// (phi = 1) in the first half with `n` particles across it, ambient air in the second, 6
+/// spacings deep and wide, no gravity, no flow, diffusivity `kappa`, one frame at `end`.
+pub fn diffusion_text(n: u32, kappa: f64, end: f64) -> String {
+    let length = 0.4;
+    let dx = 0.5 * length / n as f64;
+    let side = 6.0 * dx;
+    format!(
+        r#"
+name = "Fick diffusion of a phi step"
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [{length}, {side}, {side}]
+periodic = [true, true, true]
+[gravity]
+vector = [0.0, 0.0, 0.0]
+[mixture]
+snow_density = 2.0
+snow_viscosity = 1e-4
+air_density = 1.0
+air_viscosity = 1e-4
+diffusivity = {kappa}
+coupling = false
+log_laplacian = false
+ambient_air = true
+[[fluid]]
+min = [0.0, 0.0, 0.0]
+max = [{half}, {side}, {side}]
+phi = 1.0
+[resolution]
+spacing = {dx}
+[numerics]
+sound_speed = 1.0
+[output]
+end_time = {end}
+frame_every = {end}
+"#,
+        half = 0.5 * length
+    )
+}
+
+fn diffusion_scene(n: u32, kappa: f64, end: f64) -> Scene {
+    parse(&diffusion_text(n, kappa, end), "bench diffusion scene")
+}
+
+fn diffusion(size: Size, backends: &[BackendChoice]) -> Vec<Case> {
+    let (kappa, end) = (4e-4, 1.0);
+    let make = move |n: u32| diffusion_scene(n, kappa, end);
+    let variants: Vec<Variant> = vec![(
+        "all-terms",
+        |s| {
+            if let Some(m) = s.mixture.as_mut() {
+                m.coupling = true;
+                m.log_laplacian = true;
+            }
+        },
+        None,
+    )];
+    // Particles across the snow half: 10 (dx = 2 cm), 20, 40.
+    let series = resolutions(size, &[10, 14], &[10, 20, 40], &[10, 20, 40, 60]);
+    cases("diffusion", backends, &series, &make, &variants, end, &|_| Metric::Diffusion { kappa, period: 0.4 })
+}
+
+/// The cases of a study, or `None` for an unknown name.
+pub fn study(name: &str, size: Size, backends: &[BackendChoice]) -> Option<Vec<Case>> {
+    Some(match name {
+        "validation" => [dam_break(size, backends), hydrostatic(size, backends), diffusion(size, backends)].concat(),
+        "dam-break" => dam_break(size, backends),
+        "hydrostatic" => hydrostatic(size, backends),
+        "diffusion" => diffusion(size, backends),
+        _ => return None,
+    })
+}

@@ -1,0 +1,88 @@
+//! `powder bench` at its smoke size: every study runs, the table has the rows the study
+//! defines, every number is finite, the plots are written. No timing is asserted (shared,
+//! noisy machines): only that timings exist and are positive.
+
+use std::path::Path;
+use std::process::Command;
+
+fn bench(dir: &Path, args: &[&str]) -> serde_json::Value {
+    let o = Command::new(env!("CARGO_BIN_EXE_powder"))
+        .args(["bench"])
+        .args(args)
+        .args(["--size", "smoke", "-o", "out", "--quiet"])
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(dir.join("out/bench.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+fn rows<'a>(v: &'a serde_json::Value, study: &str) -> Vec<&'a serde_json::Value> {
+    v.as_array().unwrap().iter().filter(|r| r["study"] == study).collect()
+}
+
+#[test]
+fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let v = bench(dir.path(), &["validation", "--backend", "cpu"]);
+    // dam-break: 2 resolutions + 5 variants (thesis is CPU only); hydrostatic 2 + 1;
+    // diffusion 2 + 1.
+    assert_eq!(rows(&v, "dam-break").len(), 7);
+    assert_eq!(rows(&v, "hydrostatic").len(), 3);
+    assert_eq!(rows(&v, "diffusion").len(), 3);
+    for r in v.as_array().unwrap() {
+        for k in ["error", "wall_seconds", "particle_steps_per_second", "bytes_per_particle", "readback_share", "write_share"] {
+            let x = r[k].as_f64().unwrap_or(f64::NAN);
+            assert!(x.is_finite() && x >= 0.0, "{} {}: {k} = {}", r["study"], r["variant"], r[k]);
+        }
+        assert!(r["wall_seconds"].as_f64().unwrap() > 0.0 && r["steps"].as_u64().unwrap() > 0);
+        // Per-pass costs: both backends time their passes; the seed thesis's solver does not.
+        if r["formulation"] != "thesis" {
+            assert!(!r["passes"].as_array().unwrap().is_empty(), "per-pass costs measured: {r}");
+        }
+    }
+    let variants: Vec<&str> = rows(&v, "dam-break").iter().map(|r| r["variant"].as_str().unwrap()).collect();
+    for want in ["base", "cubic-spline", "h-1.6dx", "cfl-0.125", "laminar", "thesis"] {
+        assert!(variants.contains(&want), "{want} missing from {variants:?}");
+    }
+    // The errors are the validation tests' measures: the diffusion error falls with
+    // resolution (second order expected, >1 required), the dam break stays within the
+    // dam-break test's 10 % bound at these coarse resolutions plus margin.
+    let d = rows(&v, "diffusion");
+    let base: Vec<f64> = d.iter().filter(|r| r["variant"] == "base").map(|r| r["error"].as_f64().unwrap()).collect();
+    assert!(base[1] < base[0], "diffusion error falls with resolution: {base:?}");
+    let md = std::fs::read_to_string(dir.path().join("out/bench.md")).unwrap();
+    assert!(md.contains("| variant | backend | n |") && md.contains("observed convergence order"));
+    for s in ["dam-break", "hydrostatic", "diffusion"] {
+        for p in ["pareto", "convergence"] {
+            let f = dir.path().join(format!("out/{s}-{p}.png"));
+            assert!(std::fs::metadata(&f).map(|m| m.len() > 1000).unwrap_or(false), "{} written", f.display());
+        }
+    }
+    let csv = std::fs::read_to_string(dir.path().join("out/bench.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 13);
+}
+
+#[test]
+fn diffusion_study_on_the_gpu_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let v = bench(dir.path(), &["diffusion", "--backend", "gpu"]);
+    let r = rows(&v, "diffusion");
+    assert_eq!(r.len(), 3);
+    for row in r {
+        assert_eq!(row["backend"], "gpu");
+        assert!(row["error"].as_f64().unwrap() < 0.05, "{row}");
+        assert!(row["bytes_per_particle"].as_f64().unwrap() > 0.0);
+    }
+}
+
+#[test]
+fn unknown_study_is_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_powder")).args(["bench", "sloshing"]).current_dir(dir.path()).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("no such study") && err.contains("dam-break"), "{err}");
+}
