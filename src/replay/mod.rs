@@ -133,6 +133,10 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     }
 
     let log = LogReader::open(&a.log)?;
+    // A viewer that is not there is found out before the colour pre-pass reads the frames.
+    if let Sink::Connect(url) = &sink {
+        viewer::check_url(url, "--connect")?;
+    }
     let run = log.metadata(METADATA_RUN).unwrap_or_default();
     let facts = RunFacts::of(&log);
     let field = a.color.unwrap_or(if facts.mixture { Field::Phi } else { Field::Speed });
@@ -141,9 +145,6 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
         (None, Field::Phi) if facts.mixture => Range { lo: 0.0, hi: 1.0 },
         (None, _) => frames_range(&log, field, window, a.every)?.unwrap_or(Range { lo: 0.0, hi: 1.0 }),
     };
-    if let Sink::Connect(url) = &sink {
-        viewer::check_url(url, "--connect")?;
-    }
     let name = run.get("scene_name").cloned().unwrap_or_else(|| a.log.display().to_string());
     let started = Instant::now();
     let mut v = Viewer::open(
