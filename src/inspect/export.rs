@@ -45,9 +45,9 @@ impl Format {
     }
 }
 
+/// |v| of particle i, as render and replay compute it.
 fn speed(f: &ParticleFrame, i: usize) -> f32 {
-    let v = f.velocity[i];
-    ((v[0] as f64).powi(2) + (v[1] as f64).powi(2) + (v[2] as f64).powi(2)).sqrt() as f32
+    crate::render::Field::Speed.value(f, i) as f32
 }
 
 /// The frame in `format`, as bytes.
