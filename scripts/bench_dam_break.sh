@@ -17,7 +17,7 @@ trap 'rm -rf "$out"' EXIT
 echo "| backend | adapter | fluid particles | steps | wall s | particle-steps/s |"
 echo "|---|---|---|---|---|---|"
 for backend in gpu cpu; do
-    line="$(target/release/powder simulate examples/dam_break.toml -o "$out/$backend.mcap" \
+    line="$(target/release/powder simulate examples/dam_break.toml -o "$out/$backend.mcap" --force \
         --particles "$N" --until "$UNTIL" --frame-every "$UNTIL" --backend "$backend" 2>&1 | tail -n 1)"
     # powder: F fluid + W wall particles, S steps to t = T s in X s (R particle-steps/s, ADAPTER), ...
     echo "$line" | sed -E 's/^powder: ([0-9]+) fluid .* ([0-9]+) steps to t = [0-9.]+ s in ([0-9.]+) s \(([0-9.e+-]+) particle-steps\/s, (.*)\), [0-9]+ frames.*$/| '"$backend"' | \5 | \1 | \2 | \3 | \4 |/'

@@ -26,7 +26,7 @@ cargo build --release --locked --bin powder 2>&1 | tail -n 1
         # A few hundred steps: 2 ms of flow at 1 M particles; frames only at start and end.
         # stderr is not a terminal here, so no progress bar: the summary line, the solver
         # state's size and the per-pass table of 50 more steps.
-        target/release/powder simulate examples/dam_break.toml -o "$work/run.mcap" --particles "$n" \
+        target/release/powder simulate examples/dam_break.toml -o "$work/run.mcap" --force --particles "$n" \
             --until 0.002 --frame-every 0.002 --backend gpu --profile 50 2>&1
         rm -f "$work/run.mcap"
     done

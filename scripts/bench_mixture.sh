@@ -60,7 +60,7 @@ echo "|---|---|---|"
 base=""
 for model in single "mixture, no terms" "mixture + mixing" "mixture + coupling" "mixture + log" "mixture + mixing + coupling + log"; do
     scene "$model" > "$out/s.toml"
-    ms="$(target/release/powder simulate "$out/s.toml" -o "$out/s.mcap" --backend "$BACKEND" --quiet --profile "$N" | total_ms)"
+    ms="$(target/release/powder simulate "$out/s.toml" -o "$out/s.mcap" --force --backend "$BACKEND" --quiet --profile "$N" | total_ms)"
     [ -z "$base" ] && base="$ms"
     echo "| $model | $ms | $(awk -v a="$ms" -v b="$base" 'BEGIN { printf "%.2f", a / b }') |"
 done
@@ -76,7 +76,7 @@ for ratio in 1 10 100 1000; do
     # nu_bar defined at a ratio of 1.
     scene "mixture + mixing + coupling + log" "$ratio" "[0.1, 0.1, 0.1]" "[0.05, 0.05, 0.05]" \
         | sed -e 's/^air_viscosity = 1.5e-5$/air_viscosity = 1e-3/' -e 's/^end_time = 0.001$/end_time = 0.02/' -e 's/^frame_every = 0.001$/frame_every = 0.02\ndiagnostics_every = 0.02/' > "$out/r.toml"
-    target/release/powder simulate "$out/r.toml" -o "$out/r.mcap" --backend cpu --quiet
+    target/release/powder simulate "$out/r.toml" -o "$out/r.mcap" --force --backend cpu --quiet
     dt="$(target/release/powder inspect "$out/r.mcap" --json | python3 -c 'import json,sys; print("%.4g" % json.load(sys.stdin)["diagnostics"]["final"]["dt"])')"
     [ -z "$dt1" ] && dt1="$dt"
     echo "| $ratio | $dt | $(awk -v d="$dt" 'BEGIN { printf "%.0f", 1 / d }') | $(awk -v a="$dt1" -v b="$dt" 'BEGIN { printf "%.1f", a / b }') |"

@@ -18,8 +18,8 @@ for dx in "${@:-0.01 0.005}"; do
     # A periodic slab of 6 layers whatever dx is.
     z="$(awk -v d="$dx" 'BEGIN { print 6 * d }')"
     sed -e "s/^spacing = .*/spacing = $dx/" -e "s/, 0.06\]/, $z]/g" examples/lock_exchange.toml > "$out/lock.toml"
-    target/release/powder simulate "$out/lock.toml" -o "$out/lock.mcap" --backend cpu --quiet
-    target/release/powder inspect "$out/lock.mcap" --csv "$out/lock.csv" > /dev/null
+    target/release/powder simulate "$out/lock.toml" -o "$out/lock.mcap" --force --backend cpu --quiet
+    target/release/powder inspect "$out/lock.mcap" --csv "$out/lock.csv" --force > /dev/null
     python3 - "$out/lock.csv" "$dx" <<'PY'
 import csv, math, sys
 rows = list(csv.DictReader(open(sys.argv[1])))

@@ -100,7 +100,7 @@ def powder_run(backend, n, layers, until, work):
     log = work / f"powder-{backend}.mcap"
     env = dict(os.environ, WGPU_BACKEND=os.environ.get("WGPU_BACKEND", "vulkan"))
     every = until / SAMPLES
-    proc = subprocess.run([str(POWDER), "simulate", str(scene), "-o", str(log), "--until", repr(until),
+    proc = subprocess.run([str(POWDER), "simulate", str(scene), "-o", str(log), "--force", "--until", repr(until),
                            "--backend", backend, "--frame-every", repr(every)],
                           capture_output=True, text=True, env=env, check=True)
     m = re.search(r"(\d+) fluid \+ \d+ wall particles, (\d+) steps to t = [0-9.]+ s in ([0-9.]+) s", proc.stderr)
@@ -109,7 +109,7 @@ def powder_run(backend, n, layers, until, work):
     largest, bulk = [], []
     for k in range(SAMPLES + 1):
         out = work / "frame.csv"
-        subprocess.run([str(POWDER), "inspect", str(log), "--frame", repr(k * every), "--out", str(out)],
+        subprocess.run([str(POWDER), "inspect", str(log), "--frame", repr(k * every), "--out", str(out), "--force"],
                        capture_output=True, check=True)
         lines = out.read_text().splitlines()
         col = lines[0].split(",").index("x")

@@ -23,16 +23,16 @@ powder="$PWD/target/release/powder"
 size="640x360"
 
 # Dam break (Martin & Moyce): about 3000 fluid particles, 0.3 s, a frame every 0.05 s.
-"$powder" simulate examples/dam_break.toml -o "$work/dam_break.mcap" --backend cpu \
+"$powder" simulate examples/dam_break.toml -o "$work/dam_break.mcap" --force --backend cpu \
     --particles 3000 --until 0.3 --frame-every 0.05 --quiet
-"$powder" render "$work/dam_break.mcap" --at 0.3 --view side --size "$size" -o "$out/dam_break_side.png"
-"$powder" render "$work/dam_break.mcap" --at 0.3 --size "$size" -o "$out/dam_break_oblique.png"
+"$powder" render "$work/dam_break.mcap" --at 0.3 --view side --size "$size" -o "$out/dam_break_side.png" --force
+"$powder" render "$work/dam_break.mcap" --at 0.3 --size "$size" -o "$out/dam_break_oblique.png" --force
 "$powder" render "$work/dam_break.mcap" --from 0 --to 0.3 --fps 20 --size 480x270 --range 0:1.6 \
-    -o "$out/dam_break.gif"
+    -o "$out/dam_break.gif" --force
 
 # Block sliding down the 30-degree plane: the scene's own resolution, 0.1 s.
-"$powder" simulate examples/inclined_slide.toml -o "$work/inclined_slide.mcap" --backend cpu \
+"$powder" simulate examples/inclined_slide.toml -o "$work/inclined_slide.mcap" --force --backend cpu \
     --until 0.1 --frame-every 0.05 --quiet
-"$powder" render "$work/inclined_slide.mcap" --at 0.1 --view side --size "$size" -o "$out/inclined_slide.png"
+"$powder" render "$work/inclined_slide.mcap" --at 0.1 --view side --size "$size" -o "$out/inclined_slide.png" --force
 
 ls -l "$out"

@@ -12,9 +12,9 @@ out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
 for f in 501 502 503 504; do
     for form in powder thesis; do
-        target/release/powder simulate "examples/thesis_fig$f.toml" -o "$out/$f-$form.mcap" \
+        target/release/powder simulate "examples/thesis_fig$f.toml" -o "$out/$f-$form.mcap" --force \
             --formulation "$form" --backend cpu --particles 4096 --until 0.15 --quiet
-        target/release/powder render "$out/$f-$form.mcap" --at 0.15 -o "docs/img/thesis_fig$f-$form.png" \
+        target/release/powder render "$out/$f-$form.mcap" --at 0.15 -o "docs/img/thesis_fig$f-$form.png" --force \
             --color phi --range 0:1 --size 480x270
     done
 done

@@ -13,5 +13,5 @@ mkdir -p "$XDG_RUNTIME_DIR" docs/img && chmod 700 "$XDG_RUNTIME_DIR"
 command -v rerun >/dev/null || { echo "rerun_screenshot: needs the rerun viewer: pip install rerun-sdk==0.36.3" >&2; exit 2; }
 out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
-target/release/powder simulate examples/dam_break.toml -o "$out/dam.mcap" --particles 3600 --until 0.3 --quiet
+target/release/powder simulate examples/dam_break.toml -o "$out/dam.mcap" --force --particles 3600 --until 0.3 --quiet
 python3 scripts/rerun_screenshot.py "$out/dam.mcap" docs/img/rerun_replay.png --range 0:2

@@ -36,9 +36,9 @@ while IFS= read -r line; do
     found=$((found + 1))
     echo "update_goldens: $name: powder simulate $scene $opts" >&2
     # shellcheck disable=SC2086  # options are words
-    "$powder" simulate "$scene" -o "$work/$name.mcap" --backend gpu --quiet $opts
+    "$powder" simulate "$scene" -o "$work/$name.mcap" --force --backend gpu --quiet $opts
     # shellcheck disable=SC2086
-    "$powder" golden "$work/$name.mcap" -o "tests/golden/$name.json" $gold
+    "$powder" golden "$work/$name.mcap" -o "tests/golden/$name.json" --force $gold
     "$powder" check "$work/$name.mcap" --golden "tests/golden/$name.json" >/dev/null
     if ! grep -q '"adapter": "llvmpipe' "tests/golden/$name.json"; then
         echo "update_goldens: warning: $name was made on $(grep -m1 '"adapter"' "tests/golden/$name.json" | sed 's/^ *//'), not Mesa lavapipe (llvmpipe), which CI runs" >&2

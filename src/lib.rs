@@ -11,6 +11,7 @@ pub mod cli;
 pub mod error;
 pub mod inspect;
 pub mod model;
+pub mod output;
 pub mod record;
 pub mod render;
 pub mod replay;

@@ -77,8 +77,8 @@ fn replay_and_export_memory_does_not_grow_with_the_log() {
     let frame_bytes = (N * powder::record::frame::BYTES_PER_PARTICLE) as u64;
     let long_bytes = std::fs::metadata(dir.path().join("long.mcap")).unwrap().len();
     for (what, args) in [
-        ("replay --save", vec!["replay", "LOG", "--save", "out.rrd", "--color", "pressure"]),
-        ("inspect --frame", vec!["inspect", "LOG", "--frame", "0.001", "--out", "f.vtp"]),
+        ("replay --save", vec!["replay", "LOG", "--save", "out.rrd", "--color", "pressure", "--force"]),
+        ("inspect --frame", vec!["inspect", "LOG", "--frame", "0.001", "--out", "f.vtp", "--force"]),
     ] {
         let with = |log: &'static str| -> Vec<&'static str> { args.iter().map(|&a| if a == "LOG" { log } else { a }).collect() };
         let short = peak_rss(dir.path(), &with("short.mcap"));

@@ -254,7 +254,7 @@ fn profile_reports_memory_and_every_pass() {
     let dir = tempfile::tempdir().unwrap();
     let scene = repo().join("tests/data/tiny_dam_break.toml");
     for backend in ["gpu", "cpu"] {
-        let o = powder(dir.path(), &["simulate", scene.to_str().unwrap(), "-o", "p.mcap", "--until", "0.002", "--backend", backend, "--quiet", "--profile", "3"]);
+        let o = powder(dir.path(), &["simulate", scene.to_str().unwrap(), "-o", "p.mcap", "--until", "0.002", "--backend", backend, "--quiet", "--profile", "3", "--force"]);
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         let out = String::from_utf8_lossy(&o.stdout).into_owned();
         let per: f64 = out

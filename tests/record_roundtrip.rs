@@ -541,7 +541,7 @@ fn unreadable_files_are_input_errors_naming_the_file() {
             Ok(_) => panic!("{} opened", p.display()),
         }
     }
-    let err = powder::inspect::run(&text, true, None, None).unwrap_err();
+    let err = powder::inspect::run(&text, true, None, None, false).unwrap_err();
     assert_eq!(err.exit_code(), 2);
 }
 
@@ -588,10 +588,7 @@ fn writer_reports_unwritable_paths_as_io_errors() {
     let path = dir.path().join("no/such/dir/out.mcap");
     match LogWriter::create(&path, &run_metadata(1), "s.toml", b"", "{}") {
         Err(Error::Io(m)) => {
-            assert!(
-                m.starts_with(&format!("cannot write {}", path.display())),
-                "{m}"
-            );
+            assert!(m.contains(&path.display().to_string()) && m.contains("does not exist"), "{m}");
             assert!(!m.contains('\n'));
         }
         Err(e) => panic!("wrong error {e:?}"),
@@ -649,8 +646,8 @@ fn inspect_json_parses_and_has_the_drift() {
 
     // run() itself, with the CSV.
     let csv = dir.path().join("d.csv");
-    powder::inspect::run(&path, true, Some(&csv), None).unwrap();
-    powder::inspect::run(&path, false, None, None).unwrap();
+    powder::inspect::run(&path, true, Some(&csv), None, false).unwrap();
+    powder::inspect::run(&path, false, None, None, false).unwrap();
     let csv = std::fs::read_to_string(csv).unwrap();
     let mut lines = csv.lines();
     assert_eq!(

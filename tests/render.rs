@@ -101,7 +101,7 @@ fn gif_has_one_frame_per_tick_and_the_requested_size() {
     let d = dir.path();
     box_log(d);
     for (fps, from, to, frames) in [("100", "0", "0.05", 6), ("40", "0.01", "0.05", 2), ("10", "0.02", "0.02", 1)] {
-        let o = powder(d, &["render", "box.mcap", "--from", from, "--to", to, "--fps", fps, "-o", "run.gif", "--size", "200x120"]);
+        let o = powder(d, &["render", "box.mcap", "--from", from, "--to", to, "--fps", fps, "-o", "run.gif", "--size", "200x120", "--force"]);
         ok(&o);
         let mut opts = gif::DecodeOptions::new();
         opts.set_color_output(gif::ColorOutput::RGBA);

@@ -54,6 +54,9 @@ pub struct BenchArgs {
     /// Output directory.
     #[arg(short, long, default_value = "bench")]
     pub output: PathBuf,
+    /// Overwrite an earlier report in the output directory if it exists (without this an existing file is refused).
+    #[arg(long)]
+    pub force: bool,
     /// Keep each run's MCAP log under OUT/logs/.
     #[arg(long)]
     pub keep_logs: bool,
@@ -174,6 +177,15 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             println!("{name:<12} {what}");
         }
         return Ok(());
+    }
+    // The report's files are written together: an existing bench.json stands for them all.
+    let existing = a.output.join("bench.json");
+    if !a.force && existing.is_file() && a.report.as_deref().is_none_or(|r| r != existing) {
+        return Err(Error::input(format!(
+            "-o {}: holds an earlier report ({}); pass --force to replace it, or name another directory",
+            a.output.display(),
+            existing.display()
+        )));
     }
     if let Some(path) = &a.report {
         let text = std::fs::read_to_string(path).map_err(|e| Error::input(format!("--report {}: {e}", path.display())))?;

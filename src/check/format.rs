@@ -218,9 +218,16 @@ impl Golden {
             .map_err(|e| Error::Internal(format!("cannot serialise golden: {e}")))?;
         text.push('\n');
         let shown = path.display();
+        let fail = |e: std::io::Error| Error::Io(format!("cannot write golden {shown}: {e}"));
+        if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+            // A device or pipe: nothing to replace atomically.
+            return std::fs::write(path, text.as_bytes()).map_err(fail);
+        }
         let tmp = path.with_extension("json.partial");
-        std::fs::write(&tmp, text.as_bytes())
-            .map_err(|e| Error::Io(format!("cannot write golden {shown}: {e}")))?;
+        std::fs::write(&tmp, text.as_bytes()).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            fail(e)
+        })?;
         std::fs::rename(&tmp, path).map_err(|e| {
             let _ = std::fs::remove_file(&tmp);
             Error::Io(format!("cannot write golden {shown}: {e}"))

@@ -45,6 +45,9 @@ pub struct GoldenArgs {
     /// Golden file to write (JSON, schemas/golden.schema.json).
     #[arg(short, long, value_name = "GOLDEN.json")]
     pub output: PathBuf,
+    /// Overwrite the golden file if it exists (without this an existing file is refused).
+    #[arg(long)]
+    pub force: bool,
     /// Curves to keep: diagnostic names, comma-separated, or `all`
     /// [default: every diagnostic except step and dt].
     #[arg(long, value_delimiter = ',', value_name = "NAMES")]
@@ -81,6 +84,9 @@ pub struct CheckArgs {
     /// Also draw every curve against its band into a PNG.
     #[arg(long, value_name = "OUT.png")]
     pub plot: Option<PathBuf>,
+    /// Overwrite the --plot image if it exists (without this an existing file is refused).
+    #[arg(long)]
+    pub force: bool,
     /// Refuse (exit 2) a log whose scene parameters differ from the golden's, instead of
     /// comparing its curves.
     #[arg(long)]
@@ -249,6 +255,7 @@ pub fn make_golden(log: &LogCurves, args: &GoldenArgs) -> Result<Golden> {
 
 /// Entry point of `powder golden LOG -o GOLDEN.json`.
 pub fn run_golden(args: &GoldenArgs) -> Result<()> {
+    crate::output::claim(&args.output, args.force, "-o", &[&args.log])?;
     let log = LogCurves::read(&args.log)?;
     let golden = make_golden(&log, args)?;
     golden.save(&args.output)?;
@@ -401,6 +408,9 @@ pub fn check(
 
 /// Entry point of `powder check LOG --golden GOLDEN.json`.
 pub fn run_check(args: &CheckArgs) -> Result<()> {
+    if let Some(png) = &args.plot {
+        crate::output::claim(png, args.force, "--plot", &[&args.log, &args.golden])?;
+    }
     let golden = Golden::load(&args.golden)?;
     let log = LogCurves::read(&args.log)?;
     let outcome = check(&golden, &args.golden, &log, args.strict_scene)?;

@@ -79,6 +79,9 @@ pub struct SimulateArgs {
     /// /foxglove/particles, so Foxglove and Rerun's MCAP import open the log without powder.
     #[arg(long)]
     pub foxglove: bool,
+    /// Overwrite the output log if it exists (without this an existing file is refused).
+    #[arg(long)]
+    pub force: bool,
     /// No progress bar, no summary line.
     #[arg(long, short)]
     pub quiet: bool,
@@ -100,10 +103,19 @@ pub struct InspectArgs {
     /// File for --frame: .csv, .ply, .vtp (ParaView PolyData) or .vtu (UnstructuredGrid).
     #[arg(long, value_name = "FILE", requires = "frame")]
     pub out: Option<PathBuf>,
+    /// Overwrite the --csv and --out files if it exists (without this an existing file is refused).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Parses the command line and runs it; returns the process exit status.
 pub fn main() -> i32 {
+    // A file size limit (`ulimit -f`) then makes writes fail with EFBIG, which is reported
+    // like a full disk, instead of killing the process with SIGXFSZ.
+    // SAFETY: setting a signal's disposition to SIG_IGN before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -125,7 +137,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate::run(&a),
         Command::Inspect(a) => {
-            crate::inspect::run(&a.log, a.json, a.csv.as_deref(), a.frame.zip(a.out.as_deref()))
+            crate::inspect::run(&a.log, a.json, a.csv.as_deref(), a.frame.zip(a.out.as_deref()), a.force)
         }
         Command::Check(a) => crate::check::run_check(&a),
         Command::Golden(a) => crate::check::run_golden(&a),

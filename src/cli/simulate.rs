@@ -15,6 +15,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 pub fn run(args: &SimulateArgs) -> Result<()> {
+    // Before anything is read or computed: a log that may not be written is refused at once.
+    crate::output::claim(&args.output, args.force, "-o", &[&args.scene])?;
     let file = scene::load(&args.scene)?;
     let ov = Overrides {
         particles: args.particles,
@@ -22,23 +24,39 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         frame_every: args.frame_every,
         formulation: args.formulation,
     };
-    let res = scene::resolve(&file.scene, &ov).map_err(|e| match e {
+    let in_scene = |e| match e {
         Error::Input(m) => Error::Input(format!("{}: {m}", args.scene.display())),
         other => other,
-    })?;
+    };
+    // Sizes first: a scene too large for the backend or the machine is refused before a
+    // particle is placed.
+    let plan = scene::resolve::plan(&file.scene, &ov).map_err(in_scene)?;
+    let thesis = ov.formulation.unwrap_or(file.scene.numerics.formulation) == Formulation::Thesis;
+    if thesis && args.backend == BackendKind::Gpu {
+        return Err(crate::Error::input(format!(
+            "{}: formulation \"thesis\" (the seed's algorithm, kept for comparison) runs on the CPU only; add --backend cpu",
+            args.scene.display()
+        )));
+    }
+    let gpu = match args.backend {
+        BackendKind::Gpu => {
+            let ctx = GpuContext::new()?;
+            GpuSolver::check_fits(&ctx, &plan)?;
+            Some(ctx)
+        }
+        BackendKind::Cpu => {
+            let need = CpuSolver::estimate_bytes(&plan) + plan.resolve_bytes();
+            crate::solver::memory::check_host(need, "the CPU reference solver", ", or --backend gpu")?;
+            None
+        }
+    };
+    let res = scene::resolve(&file.scene, &ov).map_err(in_scene)?;
     let resolved_json = res.to_json();
 
-    let thesis = res.params.formulation == Formulation::Thesis;
-    let mut backend: Box<dyn Backend> = match args.backend {
-        BackendKind::Cpu if thesis => Box::new(ThesisSolver::new(&res)),
-        BackendKind::Gpu if thesis => {
-            return Err(crate::Error::input(format!(
-                "{}: formulation \"thesis\" (the seed's algorithm, kept for comparison) runs on the CPU only; add --backend cpu",
-                args.scene.display()
-            )));
-        }
-        BackendKind::Cpu => Box::new(CpuSolver::new(&res)),
-        BackendKind::Gpu => Box::new(GpuSolver::new(GpuContext::new()?, &res)?),
+    let mut backend: Box<dyn Backend> = match gpu {
+        Some(ctx) => Box::new(GpuSolver::new(ctx, &res)?),
+        None if thesis => Box::new(ThesisSolver::new(&res)),
+        None => Box::new(CpuSolver::new(&res)),
     };
     let info = backend.info();
     let meta = run_metadata(&file.name, &resolved_json, &info, &res);
@@ -52,7 +70,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         &file.name,
         &file.bytes,
         &resolved_json,
-        WriterOptions { foxglove: args.foxglove },
+        WriterOptions { foxglove: args.foxglove, overwrite: args.force },
     )?;
     let mut live = match &args.rerun {
         Some(url) => Some(live_viewer(url, &meta, &args.output, &res, &file.name, &file.bytes)?),

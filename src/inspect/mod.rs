@@ -149,6 +149,7 @@ pub fn report(reader: &LogReader, diags: &[Diagnostics]) -> Value {
         "bytes": integrity.file_bytes,
         "summary": integrity.summary,
         "note": note,
+        "damaged_chunks": reader.damaged_chunks(),
         "recovered": {
             "complete_chunks": integrity.complete_chunks,
             "messages": integrity.messages,
@@ -239,6 +240,9 @@ fn text(r: &Value) -> String {
     ));
     if !r["note"].is_null() {
         o.push_str(&format!("note      {}\n", s(&r["note"])));
+    }
+    for d in r["damaged_chunks"].as_array().into_iter().flatten() {
+        o.push_str(&format!("damaged   skipped {} (its samples are missing)\n", s(d)));
     }
     o.push_str(&format!(
         "scene     {} (hash {})\n",
@@ -418,8 +422,15 @@ pub fn export_frame(reader: &LogReader, t: f64, out: &Path) -> Result<String> {
     ))
 }
 
-pub fn run(log: &Path, json: bool, csv: Option<&Path>, frame: Option<(f64, &Path)>) -> Result<()> {
-    let reader = LogReader::open(log)?;
+pub fn run(log: &Path, json: bool, csv: Option<&Path>, frame: Option<(f64, &Path)>, force: bool) -> Result<()> {
+    if let Some(p) = csv {
+        crate::output::claim(p, force, "--csv", &[log])?;
+    }
+    if let Some((_, p)) = frame {
+        crate::output::claim(p, force, "--out", &[log])?;
+    }
+    let mut reader = LogReader::open(log)?;
+    reader.skip_damaged(true);
     let diags = reader.diagnostics()?;
     let r = report(&reader, &diags);
     let body = if json {

@@ -118,6 +118,10 @@ pub struct LogReader {
     time_ns: Option<(u64, u64)>,
     integrity: Integrity,
     last_cost: Cell<ReadCost>,
+    /// Skip a chunk that fails to decode instead of failing the read ([`LogReader::skip_damaged`]).
+    skip_damaged: bool,
+    /// The damaged chunks skipped so far: (byte offset, reason), in file order, once each.
+    damaged: std::cell::RefCell<Vec<(u64, String)>>,
 }
 
 /// Which topics [`LogReader::stream`] delivers.
@@ -266,6 +270,8 @@ impl LogReader {
                 ..Integrity::default()
             },
             last_cost: Cell::new(ReadCost::default()),
+            skip_damaged: false,
+            damaged: Default::default(),
         };
         let summary_problem = match reader.index_from_summary() {
             Ok(()) => return Ok(reader),
@@ -420,6 +426,13 @@ impl LogReader {
                 .filter(|&e| e <= len)
             {
                 Some(e) => e,
+                None if body_len == u64::MAX => {
+                    // mcap writes a chunk's length when the chunk is done: this one never was.
+                    stopped = Some(format!(
+                        "the record at byte {pos} (opcode {opcode:#04x}) was never finished (the writer stopped inside it)"
+                    ));
+                    break;
+                }
                 None => {
                     stopped = Some(format!(
                         "the record at byte {pos} (opcode {opcode:#04x}) is cut off: it needs \
@@ -610,6 +623,18 @@ impl LogReader {
     }
 
     /// The file this reader reads.
+    /// Reads past damaged chunks (a failed CRC, a broken compression stream) instead of
+    /// refusing the log: for viewing and exporting what survives. Checks and goldens keep the
+    /// default, which refuses a log with a damaged chunk (its curves would have holes).
+    pub fn skip_damaged(&mut self, skip: bool) {
+        self.skip_damaged = skip;
+    }
+
+    /// The damaged chunks skipped so far, as "the chunk at byte N (reason)" lines.
+    pub fn damaged_chunks(&self) -> Vec<String> {
+        self.damaged.borrow().iter().map(|(o, why)| format!("the chunk at byte {o} ({why})")).collect()
+    }
+
     pub fn path(&self) -> &Path {
         &self.path
     }
@@ -758,6 +783,14 @@ impl LogReader {
                 });
                 match decoded {
                     Ok(()) => {}
+                    Err(e) if self.skip_damaged => {
+                        // Its messages are lost; every other chunk is read as usual.
+                        let mut d = self.damaged.borrow_mut();
+                        if !d.iter().any(|(o, _)| *o == c.offset) {
+                            d.push((c.offset, e.to_string()));
+                        }
+                        continue;
+                    }
                     Err(e) if self.integrity.summary => {
                         return Err(Error::Input(format!(
                             "{}: the chunk at byte {} is damaged ({e}); the log cannot be read",

@@ -16,7 +16,7 @@
 //!   identical bytes.
 
 use std::collections::BTreeMap;
-use std::fs::{File, OpenOptions};
+use std::fs::File;
 use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
@@ -60,6 +60,9 @@ pub struct WriterOptions {
     /// Also write every particle frame as a protobuf `foxglove.PointCloud` on
     /// `/foxglove/particles` (see [`super::foxglove`]).
     pub foxglove: bool,
+    /// Refuse an existing regular file at the path unless this is set (`--force`); see
+    /// [`crate::output`]. [`LogWriter::create`] sets it: library callers name their paths.
+    pub overwrite: bool,
 }
 
 /// The reason inside an mcap error, on one line (`McapError::Io` hides the OS message).
@@ -79,7 +82,7 @@ impl LogWriter {
     fn w(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>> {
         self.mcap
             .as_mut()
-            .ok_or_else(|| Error::Internal("log writer used after finish".into()))
+            .ok_or_else(|| Error::Io(format!("cannot write {}: an earlier write failed", self.path.display())))
     }
 
     /// Runs one mcap call, mapping its error to the one-line [`Error::Io`].
@@ -90,7 +93,16 @@ impl LogWriter {
         let w = self.w()?;
         match f(w) {
             Ok(v) => Ok(v),
-            Err(e) => Err(self.io_error(reason(&e))),
+            Err(e) => {
+                // After a failed write (disk full, file too large) mcap's writer cannot be
+                // finished: its own `finish`, and so its `Drop`, would panic on the state the
+                // error left. It is abandoned instead; the file keeps every chunk completed
+                // before, which a reader recovers (no summary, complete chunks).
+                if let Some(broken) = self.mcap.take() {
+                    std::mem::forget(broken);
+                }
+                Err(self.io_error(reason(&e)))
+            }
         }
     }
 
@@ -106,7 +118,7 @@ impl LogWriter {
         scene_bytes: &[u8],
         resolved_scene_json: &str,
     ) -> Result<LogWriter> {
-        Self::create_with(path, run_metadata, scene_file_name, scene_bytes, resolved_scene_json, WriterOptions::default())
+        Self::create_with(path, run_metadata, scene_file_name, scene_bytes, resolved_scene_json, WriterOptions { foxglove: false, overwrite: true })
     }
 
     /// [`LogWriter::create`] with optional extra channels.
@@ -119,13 +131,7 @@ impl LogWriter {
         options: WriterOptions,
     ) -> Result<LogWriter> {
         // Read access too: finish() reorders the summary in place.
-        let file = OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(true)
-            .open(path)
-            .map_err(|e| write_error(path, e))?;
+        let file = crate::output::create(path, options.overwrite, "-o", &[], true)?;
         let write_options = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .chunk_size(None)
@@ -327,6 +333,11 @@ impl LogWriter {
         let mut file = buffered
             .into_inner()
             .map_err(|e| self.io_error(e.error()))?;
+        // A device (`-o /dev/null`, to time a run without keeping it) cannot be read back:
+        // there is no summary to put in order.
+        if !file.metadata().is_ok_and(|m| m.is_file()) {
+            return Ok(());
+        }
         canonicalize_summary(&mut file).map_err(|e| match e {
             Error::Io(m) => self.io_error(m),
             other => other,

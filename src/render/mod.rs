@@ -94,6 +94,9 @@ pub struct RenderArgs {
     /// Output image: .png (one frame, with --at) or .gif (animation, with --from/--to/--fps).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Overwrite the output image if it exists (without this an existing file is refused).
+    #[arg(long)]
+    pub force: bool,
     /// Simulation time of the frame to draw [s] (the log's frame nearest to it).
     #[arg(long, value_name = "T", conflicts_with_all = ["from", "to", "fps"], allow_hyphen_values = true)]
     pub at: Option<f64>,
@@ -499,6 +502,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     };
     let (width, height) = parse_size(&a.size)?;
     let fixed_range = a.range.as_deref().map(parse_range).transpose()?;
+    crate::output::claim(&a.output, a.force, "-o", &[&a.log])?;
     if format == Format::Png && a.at.is_none() {
         return Err(Error::input(format!(
             "-o {}: a PNG is one frame; give --at T (or write a .gif with --from/--to/--fps)",
@@ -517,7 +521,8 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         return Err(Error::input(format!("--fps {f}: give a positive number of frames per simulated second")));
     }
 
-    let log = LogReader::open(&a.log)?;
+    let mut log = LogReader::open(&a.log)?;
+    log.skip_damaged(true);
     let times = log.frame_times()?;
     if times.is_empty() {
         return Err(no_frames(&a.log));

@@ -35,6 +35,9 @@ pub struct ReplayArgs {
     /// Write the recording to an .rrd file instead.
     #[arg(long, value_name = "OUT.rrd")]
     pub save: Option<PathBuf>,
+    /// Overwrite the --save file if it exists (without this an existing file is refused).
+    #[arg(long)]
+    pub force: bool,
     /// Real-time factor: X simulated seconds per wall-clock second, or `max` for as fast as
     /// possible. Default: max with --save, 1 for a viewer.
     #[arg(long, value_name = "X", allow_hyphen_values = true)]
@@ -131,8 +134,12 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     {
         return Err(Error::input(format!("--save {}: name the recording OUT.rrd (the viewer opens .rrd files)", p.display())));
     }
+    if let Some(p) = &a.save {
+        crate::output::claim(p, a.force, "--save", &[&a.log])?;
+    }
 
-    let log = LogReader::open(&a.log)?;
+    let mut log = LogReader::open(&a.log)?;
+    log.skip_damaged(true);
     // A viewer that is not there is found out before the colour pre-pass reads the frames.
     if let Sink::Connect(url) = &sink {
         viewer::check_url(url, "--connect")?;
@@ -200,6 +207,9 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     } else {
         format!(" (no summary: recovered {} complete chunks, {} of {} bytes)", integrity.complete_chunks, integrity.readable_bytes, integrity.file_bytes)
     };
+    for d in log.damaged_chunks() {
+        eprintln!("powder: warning: {}: skipped {d}; its frames or samples are missing", a.log.display());
+    }
     let (t0, t1) = span.unwrap_or((0.0, 0.0));
     println!(
         "replayed {frames} frames and {samples} diagnostics samples (t = {t0} to {t1} s) of {} to {}, coloured by {} {}..{}, in {:.2} s{partial}",

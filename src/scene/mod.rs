@@ -6,6 +6,7 @@
 //! is allowed, because users edit these files by hand.
 
 mod format;
+pub mod reference;
 pub mod resolve;
 mod validate;
 
@@ -42,7 +43,13 @@ pub fn parse(text: &str, origin: &str) -> Result<Scene> {
         match e.span() {
             Some(span) => {
                 let (line, col) = line_col(text, span.start);
-                Error::input(format!("{origin}:{line}:{col}: {msg}"))
+                match key_at(text, span.start) {
+                    // Name the key unless the message already does (`unknown field `x``).
+                    Some(key) if !msg.contains(&format!("`{}`", key.rsplit('.').next().unwrap_or(&key))) => {
+                        Error::input(format!("{origin}:{line}:{col}: {key}: {msg}"))
+                    }
+                    _ => Error::input(format!("{origin}:{line}:{col}: {msg}")),
+                }
             }
             None => Error::input(format!("{origin}: {msg}")),
         }
@@ -51,9 +58,57 @@ pub fn parse(text: &str, origin: &str) -> Result<Scene> {
     Ok(scene)
 }
 
+/// The dotted key whose value holds byte `offset` (`fluid[1].velocity`), found from the
+/// table headers above it and the `key =` on its line or the nearest line above (a value
+/// spanning lines). `None` in text that is not laid out as `key = value` lines.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let before = &text[..offset.min(text.len())];
+    let upto = before.matches('\n').count();
+    let lines: Vec<&str> = text.lines().collect();
+    let mut table = String::new();
+    let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
+    let mut key: Option<String> = None;
+    for (i, raw) in lines.iter().enumerate().take(upto + 1) {
+        let l = raw.trim();
+        if l.starts_with('[') {
+            let array = l.starts_with("[[");
+            let name = l.trim_start_matches('[').split(']').next().unwrap_or("").trim().to_string();
+            if array {
+                let n = counts.entry(name.clone()).or_insert(0);
+                table = format!("{name}[{n}]");
+                *n += 1;
+            } else {
+                table = name;
+            }
+            key = (i == upto).then(|| table.clone());
+        } else if let Some((k, _)) = l.split_once('=').filter(|_| !l.starts_with('#')) {
+            let k = k.trim().trim_matches('"').to_string();
+            key = Some(if table.is_empty() { k } else { format!("{table}.{k}") });
+        }
+    }
+    key.filter(|k| !k.is_empty())
+}
+
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
     let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     (line, col)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::key_at;
+
+    #[test]
+    fn errors_name_the_key_of_their_line() {
+        let t = "name = \"x\"\n[domain]\nmin = [0, 0,\n  \"a\"]\n[[fluid]]\nmin = 1\n[[fluid]]\nvelocity = \"fast\"\n";
+        let at = |needle: &str| key_at(t, t.find(needle).unwrap());
+        assert_eq!(at("\"x\"").as_deref(), Some("name"));
+        assert_eq!(at("\"a\"").as_deref(), Some("domain.min"), "a value continued on the next line");
+        assert_eq!(at("1\n").as_deref(), Some("fluid[0].min"));
+        assert_eq!(at("\"fast\"").as_deref(), Some("fluid[1].velocity"));
+        let e = super::parse(t, "s.toml").unwrap_err().to_string();
+        assert!(e.starts_with("s.toml:4:3: domain.min: "), "{e}");
+    }
 }

@@ -56,9 +56,90 @@ impl Resolved {
 /// Largest number of grid cells we allocate tables for.
 const MAX_CELLS: u64 = 1 << 26;
 
+/// The spacing, lattice and neighbour grid of a scene, before any particle is placed.
+#[derive(Clone, Debug)]
+struct Lattice {
+    dx: f64,
+    /// `domain.max` snapped to whole layers.
+    dmax: [f64; 3],
+    /// Lattice layers along each axis inside the domain.
+    n_axis: [u64; 3],
+    h: f64,
+    kernel: Kernel,
+    wall_layers: u32,
+    thickness: f64,
+    grid: Grid,
+    ambient: bool,
+}
+
+/// How many particles and cells a scene will have, and the memory they take, computed
+/// without placing them, so a scene too large for the machine is refused before any
+/// allocation (docs/reliability.md). Counts are upper bounds (exact for box-shaped
+/// blocks; inclined planes are bounded by the box's faces).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    pub dx: f64,
+    pub fluid: u64,
+    pub wall: u64,
+    pub cells: u64,
+    /// Kernel support radius over the spacing (how many neighbours a particle has).
+    pub support_over_dx: f64,
+}
+
+impl Plan {
+    /// Host bytes `resolve` itself takes: positions, velocities and phi of the fluid,
+    /// positions of the walls, with the slack of growing vectors.
+    pub fn resolve_bytes(&self) -> u64 {
+        2 * (self.fluid * (24 + 24 + 8) + self.wall * 24)
+    }
+}
+
+/// The [`Plan`] of a scene with its overrides applied.
+pub fn plan(scene: &Scene, ov: &Overrides) -> Result<Plan> {
+    let (scene, lat) = prepare(scene, ov)?;
+    Ok(plan_of(&scene, &lat))
+}
+
+fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
+    let d = &scene.domain;
+    let dx = lat.dx;
+    let inside: u64 = lat.n_axis.iter().product();
+    let fluid = if lat.ambient {
+        inside
+    } else {
+        let per_block = |b: &FluidBlock| -> u64 {
+            (0..3)
+                .map(|a| {
+                    let len = b.max[a].min(lat.dmax[a]) - b.min[a].max(d.min[a]);
+                    if len > 0.0 { ((len / dx).ceil() + 1.0).min(lat.n_axis[a] as f64) as u64 } else { 0 }
+                })
+                .product()
+        };
+        scene.fluid.iter().map(per_block).sum::<u64>().min(inside)
+    };
+    let layers = lat.wall_layers as u64;
+    let padded: u64 = (0..3).map(|a| if d.periodic[a] { lat.n_axis[a] } else { lat.n_axis[a] + 2 * layers }).product();
+    // A plane's section of the padded box projects onto each face of the box with the
+    // factor |n_a|, so its area is at most min_a(face_a / |n_a|) (in lattice cells, with a
+    // row of slack on each side for the plane's own lattice).
+    let face = |a: usize| (0..3).filter(|&b| b != a).map(|b| (lat.n_axis[b] + 2 * layers + 2) as f64).product::<f64>();
+    let planes: u64 = scene
+        .walls
+        .plane
+        .iter()
+        .map(|p| {
+            let n = normalize(p.normal);
+            let section = (0..3).filter(|&a| n[a].abs() > 1e-12).map(|a| face(a) / n[a].abs()).fold(f64::MAX, f64::min);
+            layers * section.ceil() as u64
+        })
+        .sum();
+    let wall = padded - inside + planes;
+    Plan { dx, fluid, wall, cells: lat.grid.cell_count(), support_over_dx: lat.kernel.support() / dx }
+}
+
 /// Axes are indexed together across several arrays, hence index loops.
 #[allow(clippy::needless_range_loop)]
-pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
+fn prepare(scene: &Scene, ov: &Overrides) -> Result<(Scene, Lattice)> {
     let mut scene = scene.clone();
     if let Some(n) = ov.particles {
         if n == 0 {
@@ -149,10 +230,32 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
     }
     if grid.cell_count() > MAX_CELLS {
         return Err(Error::input(format!(
-            "domain: {} neighbour cells at spacing {dx:.4} m exceed the limit of {MAX_CELLS}; shrink the domain or use fewer particles",
+            "domain: {} neighbour cells at spacing {dx:.4e} m exceed the limit of {MAX_CELLS}; shrink the domain or use fewer particles",
             grid.cell_count()
         )));
     }
+    let lattice = Lattice { dx, dmax, n_axis, h, kernel, wall_layers, thickness, grid, ambient };
+    Ok((scene, lattice))
+}
+
+/// Largest number of particles a run may have: ids are 32-bit, and every GPU index too.
+pub const MAX_PARTICLES: u64 = u32::MAX as u64;
+
+/// Axes are indexed together across several arrays, hence index loops.
+#[allow(clippy::needless_range_loop)]
+pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
+    let (scene, lat) = prepare(scene, ov)?;
+    let plan = plan_of(&scene, &lat);
+    if plan.fluid + plan.wall > MAX_PARTICLES {
+        return Err(Error::input(format!(
+            "resolution: the scene would have {} fluid and up to {} wall particles at spacing {:.4e} m, more than powder's limit of {MAX_PARTICLES}; use a coarser resolution",
+            plan.fluid, plan.wall, plan.dx
+        )));
+    }
+    crate::solver::memory::check_host(plan.resolve_bytes(), "placing the particles", "")?;
+    let Lattice { dx, dmax, n_axis, h, kernel, wall_layers, thickness, grid, ambient } = lat;
+    let d = scene.domain.clone();
+    let num = &scene.numerics;
 
     let planes: Vec<([f64; 3], [f64; 3])> = scene
         .walls

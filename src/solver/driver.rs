@@ -119,6 +119,11 @@ pub fn run_with_tap(
     match (result, fin) {
         (Ok(s), Ok(())) => Ok(s),
         (Ok(_), Err(e)) => Err(e),
+        // A write that failed mid-run (disk full, file size limit): say where the run stopped
+        // and that what was written before is still there.
+        (Err(Error::Io(m)), _) => Err(Error::Io(format!(
+            "{m}; the run stopped at step {steps} (t = {t} s) and the log keeps every chunk completed before (powder inspect reads it)"
+        ))),
         (Err(e), _) => Err(e),
     }
 }

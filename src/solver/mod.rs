@@ -9,6 +9,7 @@ pub mod cpu;
 pub mod diagnostics;
 pub mod driver;
 pub mod gpu;
+pub mod memory;
 pub mod reduction;
 pub mod thesis;
 

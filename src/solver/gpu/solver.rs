@@ -145,6 +145,14 @@ impl GpuSolver {
         let partial_size = std::mem::size_of::<GpuPartial>() as u64;
         let partials = ctx.storage_buffer("partials", (gx as u64 * gy as u64).max(1) * partial_size);
         let result = ctx.storage_buffer("result", partial_size);
+        if let Some(e) = ctx.take_error() {
+            // A discrete GPU out of memory lands here, before any step.
+            return Err(Error::Gpu(format!(
+                "allocating {} of GPU buffers for {n} fluid + {nw} wall particles failed on {}: {e}; use fewer particles (--particles) or --backend cpu",
+                crate::solver::memory::gb(ctx.allocated_bytes()),
+                ctx.adapter_info.name
+            )));
+        }
 
         let sorter = RadixSorter::new(&ctx, &keys, n, params.grid.key_bits())?;
 
@@ -422,17 +430,51 @@ impl GpuSolver {
     }
 }
 
-/// Refuses up front a scene whose buffers exceed the adapter's limits.
+impl GpuSolver {
+    /// Bytes of GPU buffers for a scene of `plan`: per fluid particle six 16-byte vectors
+    /// (position, velocity, acceleration, density, two sort scratch), five u32 (ids, keys,
+    /// radix sort) and the mixture's alpha; per wall particle a position, a 32-byte state
+    /// and a key; two u32 per grid cell for fluid and walls each; plus the frame read-back
+    /// (48 bytes per fluid particle). Checked against `memory_bytes` in tests/reliability.rs.
+    pub fn estimate_bytes(plan: &crate::scene::resolve::Plan) -> u64 {
+        plan.fluid * (6 * 16 + 6 * 4 + 48) + plan.wall * (16 + 32 + 4) + plan.cells * 16
+    }
+
+    /// Refuses up front, before any particle is placed, a scene whose largest buffer exceeds
+    /// the adapter's per-buffer limits, or, on an adapter that shares the host's memory (a
+    /// CPU device such as lavapipe, or an integrated GPU), whose buffers exceed that memory.
+    /// A discrete GPU's own memory cannot be queried through wgpu; an allocation it refuses is
+    /// reported by [`GpuSolver::new`].
+    pub fn check_fits(ctx: &GpuContext, plan: &crate::scene::resolve::Plan) -> Result<()> {
+        check_memory(ctx, plan.fluid, plan.wall, plan.cells)?;
+        if matches!(ctx.adapter_info.device_type, wgpu::DeviceType::Cpu | wgpu::DeviceType::IntegratedGpu) {
+            let what = format!("the GPU backend on {} (host memory)", ctx.adapter_info.name);
+            crate::solver::memory::check_host(Self::estimate_bytes(plan) + plan.resolve_bytes(), &what, ", or --backend cpu")?;
+        }
+        Ok(())
+    }
+}
+
+/// Refuses a scene whose largest buffer exceeds the adapter's limits.
 fn check_memory(ctx: &GpuContext, n: u64, nw: u64, cells: u64) -> Result<()> {
-    // The largest single buffers: 16-byte vectors per particle, two u32 per cell.
-    let _ = nw;
-    let largest = (n * 16).max(cells * 8);
+    // The largest single buffers: 16-byte vectors per particle (fluid, or wall positions),
+    // 32-byte wall states, two u32 per cell.
+    let (largest, what) = [(n * 16, "fluid vectors"), (nw * 32, "wall states"), (cells * 8, "grid cells")]
+        .into_iter()
+        .max_by_key(|(b, _)| *b)
+        .unwrap_or((0, ""));
     let lim = &ctx.limits;
-    if largest > lim.max_storage_buffer_binding_size || largest > lim.max_buffer_size {
+    let (limit, name) = if lim.max_storage_buffer_binding_size <= lim.max_buffer_size {
+        (lim.max_storage_buffer_binding_size, "max_storage_buffer_binding_size")
+    } else {
+        (lim.max_buffer_size, "max_buffer_size")
+    };
+    if largest > limit {
         return Err(Error::Gpu(format!(
-            "{n} fluid particles and {cells} grid cells need a {largest}-byte GPU buffer but {} allows {} bytes per buffer; use fewer particles (--particles) or --backend cpu",
+            "{n} fluid + {nw} wall particles and {cells} grid cells need a GPU buffer of {} ({what}), but {} allows {} per buffer ({name}); use fewer particles (--particles) or --backend cpu",
+            crate::solver::memory::gb(largest),
             ctx.adapter_info.name,
-            lim.max_storage_buffer_binding_size.min(lim.max_buffer_size)
+            crate::solver::memory::gb(limit),
         )));
     }
     Ok(())

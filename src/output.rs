@@ -1,0 +1,111 @@
+//! Files powder writes, under one rule for every command (docs/reliability.md):
+//!
+//! - an existing regular file is replaced only with `--force`, so a typo in `-o` never costs
+//!   a long run's log or a hand-made golden;
+//! - an output is never one of the command's own inputs, `--force` or not (truncating a log
+//!   while it is memory-mapped for reading would crash the reader);
+//! - a directory, a missing parent directory or a file that cannot be created is reported
+//!   before any work is done. Devices and pipes (`/dev/null`, `/dev/stdout`) are written as
+//!   they are: nothing on them can be lost.
+//!
+//! Errors name the option, the path and what to do, in one line.
+
+use crate::{Error, Result};
+use std::fs::{File, OpenOptions};
+use std::io::ErrorKind;
+use std::path::Path;
+
+/// Checks that `path` may be written by the option `flag` ("-o", "--csv"): not a directory,
+/// not an existing regular file unless `force`, not one of `inputs`, and in a directory that
+/// exists. Creates nothing.
+pub fn claim(path: &Path, force: bool, flag: &str, inputs: &[&Path]) -> Result<()> {
+    let shown = path.display();
+    if let Some(input) = inputs.iter().find(|i| same_file(path, i)) {
+        return Err(Error::input(format!(
+            "{flag} {shown}: this is the input {}; name another output file",
+            input.display()
+        )));
+    }
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => {
+            return Err(Error::input(format!("{flag} {shown}: is a directory; name a file (for example {}/out)", path.display())));
+        }
+        Ok(m) if m.is_file() && !force => {
+            return Err(Error::input(format!(
+                "{flag} {shown}: the file exists; pass --force to overwrite it, or name another file"
+            )));
+        }
+        // --force, or a device or pipe.
+        Ok(_) => return Ok(()),
+        Err(e) if e.kind() == ErrorKind::NotFound => {}
+        Err(e) => return Err(Error::Io(format!("{flag} {shown}: cannot use this path: {e}"))),
+    }
+    let parent = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    match std::fs::metadata(parent) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => Err(Error::Io(format!("{flag} {shown}: {} is not a directory", parent.display()))),
+        Err(e) if e.kind() == ErrorKind::NotFound => Err(Error::Io(format!(
+            "{flag} {shown}: the directory {} does not exist; create it first",
+            parent.display()
+        ))),
+        Err(e) => Err(Error::Io(format!("{flag} {shown}: cannot use the directory {}: {e}", parent.display()))),
+    }
+}
+
+/// [`claim`], then creates the file (truncating it only where `claim` allowed that), so an
+/// unwritable place fails here rather than after the work. `read` also opens it for reading.
+pub fn create(path: &Path, force: bool, flag: &str, inputs: &[&Path], read: bool) -> Result<File> {
+    claim(path, force, flag, inputs)?;
+    let existing = std::fs::metadata(path).is_ok();
+    let mut o = OpenOptions::new();
+    o.read(read).write(true);
+    if existing {
+        // Allowed by claim: --force on a regular file, or a device or pipe.
+        o.truncate(std::fs::metadata(path).is_ok_and(|m| m.is_file()));
+    } else {
+        // Atomic: a file that appeared since `claim` is not overwritten.
+        o.create_new(true);
+    }
+    o.open(path).map_err(|e| match e.kind() {
+        ErrorKind::AlreadyExists => {
+            Error::input(format!("{flag} {}: the file exists; pass --force to overwrite it, or name another file", path.display()))
+        }
+        _ => Error::Io(format!("{flag} {}: cannot create the file: {e}", path.display())),
+    })
+}
+
+/// Whether two paths name one file (the same device and inode); false if either is missing.
+fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.is_file() && x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn existing_files_need_force_and_inputs_are_never_outputs() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("run.mcap");
+        assert!(claim(&out, false, "-o", &[]).is_ok());
+        std::fs::write(&out, b"old").unwrap();
+        let e = claim(&out, false, "-o", &[]).unwrap_err().to_string();
+        assert!(e.contains("-o") && e.contains("--force"), "{e}");
+        assert!(create(&out, false, "-o", &[], false).is_err());
+        assert_eq!(std::fs::read(&out).unwrap(), b"old", "a refused output is not touched");
+        create(&out, true, "-o", &[], false).unwrap();
+        assert_eq!(std::fs::read(&out).unwrap(), b"", "--force truncates");
+        let e = claim(&out, true, "--csv", &[&out]).unwrap_err().to_string();
+        assert!(e.contains("is the input"), "{e}");
+        let e = claim(dir.path(), true, "-o", &[]).unwrap_err().to_string();
+        assert!(e.contains("is a directory"), "{e}");
+        let e = claim(&dir.path().join("no/such/x.mcap"), false, "-o", &[]).unwrap_err().to_string();
+        assert!(e.contains("does not exist"), "{e}");
+        // Devices are written as they are.
+        assert!(claim(Path::new("/dev/null"), false, "-o", &[]).is_ok());
+    }
+}
