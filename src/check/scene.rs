@@ -4,7 +4,8 @@
 //! perturbed parameter (the very change a golden exists to catch) and even a longer
 //! `--until` change it. The resolved scenes are therefore compared key by key:
 //!
-//! - identity: scene name, domain, fluid blocks, wall planes, particle counts and spacing.
+//! - identity: scene name, domain, fluid blocks, wall planes, terrain (file and SHA-256),
+//!   particle counts and spacing.
 //!   Any difference means another scene, whose curves cannot be compared: exit 2.
 //! - output cadence (end time, frame and diagnostics intervals, how the resolution was
 //!   asked for): ignored; the sample times are matched separately.
@@ -24,6 +25,7 @@ const IDENTITY: &[&str] = &[
     "scene.domain",
     "scene.fluid",
     "scene.walls.plane",
+    "scene.terrain",
     "fluid_particles",
     "wall_particles",
     "params.dx",

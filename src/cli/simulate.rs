@@ -64,7 +64,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if let Some(url) = &args.rerun {
         viewer::check_url(url, "--rerun")?;
     }
-    let log = LogWriter::create_with(
+    let mut log = LogWriter::create_with(
         &args.output,
         &meta,
         &file.name,
@@ -72,6 +72,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         &resolved_json,
         WriterOptions { foxglove: args.foxglove, overwrite: args.force },
     )?;
+    for (name, data) in &file.referenced {
+        log.attach_referenced(name, data)?;
+    }
     let mut live = match &args.rerun {
         Some(url) => Some(live_viewer(url, &meta, &args.output, &res, &file.name, &file.bytes)?),
         None => None,
@@ -156,6 +159,9 @@ fn live_viewer(
         mixture,
     )?;
     v.log_scene(meta, Some((scene_name, &String::from_utf8_lossy(scene_bytes))))?;
+    if let Some(dem) = res.scene.terrain.as_ref().and_then(|t| t.grid.as_ref()) {
+        v.log_terrain(dem)?;
+    }
     Ok(LiveTap::new(v))
 }
 

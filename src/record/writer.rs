@@ -223,6 +223,20 @@ impl LogWriter {
         Ok(lw)
     }
 
+    /// Attaches a file the scene refers to (a terrain grid) under the name the scene gives
+    /// it, at log time 0, so the log alone reproduces and displays the run.
+    pub fn attach_referenced(&mut self, name: &str, data: &[u8]) -> Result<()> {
+        let a = Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: name.into(),
+            media_type: "application/octet-stream".into(),
+            data: data.into(),
+        };
+        self.call(|w| w.attach(&a))?;
+        self.call(|w| w.flush())
+    }
+
     /// Path of the log being written.
     pub fn path(&self) -> &Path {
         &self.path

@@ -7,6 +7,8 @@
 //!   spacing, and the raw per-particle values (`density`, `pressure`, `phi`, `speed`, `id`,
 //!   `phase`) as extra components, so hovering a point shows them.
 //! - `boundary`: the wall particles, static, light grey.
+//! - `terrain`: for a scene on a DEM, the grid as a shaded triangle mesh through its cell
+//!   centres, static, under the particles.
 //! - `diagnostics/<name>`: one scalar series per diagnostic (`step` and `t` are the timelines).
 //! - `scene`: the run facts and the scene file, a markdown document, static.
 //! - `legend`: which field the colours show and the value range they span.
@@ -23,7 +25,7 @@ use rerun::blueprint::{
     TextDocumentView, TimePanel, TimeSeriesView, Vertical,
 };
 use rerun::external::arrow::array::{ArrayRef, Float32Array, UInt8Array, UInt32Array};
-use rerun::{AnyValues, Color, Points3D, RecordingStream, RecordingStreamBuilder, Scalars, TextDocument};
+use rerun::{AnyValues, Color, Mesh3D, Points3D, RecordingStream, RecordingStreamBuilder, Scalars, TextDocument};
 
 use crate::record::ParticleFrame;
 use crate::render::Field;
@@ -41,6 +43,8 @@ const FLUSH_TIMEOUT: Duration = Duration::from_secs(60);
 /// solver at most this once (the tap then stops sending).
 const LIVE_FLUSH_TIMEOUT: Duration = Duration::from_secs(10);
 const BOUNDARY_COLOR: [u8; 4] = [170, 170, 170, 90];
+/// Terrain: a pale rock grey-brown, distinct from the viridis particles.
+const TERRAIN_COLOR: [u8; 3] = [176, 160, 140];
 
 /// Where the recording goes.
 #[derive(Clone, Debug, PartialEq)]
@@ -178,7 +182,7 @@ impl Viewer {
         ])
         .into();
         let right: ContainerLike = Vertical::new(plots.into_iter().chain([docs])).into();
-        let space: ContainerLike = Spatial3DView::new("Particles").with_origin("/").with_contents(["/particles", "/boundary"]).into();
+        let space: ContainerLike = Spatial3DView::new("Particles").with_origin("/").with_contents(["/particles", "/boundary", "/terrain"]).into();
         let root = Horizontal::new([space, right]).with_column_shares([0.62, 0.38]);
         // The data gets the room: the blueprint and selection panels start collapsed.
         Blueprint::new(root)
@@ -204,6 +208,41 @@ impl Viewer {
             md.push_str(&format!("\n## {name}\n\n```toml\n{text}\n```\n"));
         }
         self.rec.log_static("scene", &TextDocument::from_markdown(md)).map_err(|e| rerun_error(&self.sink, e))
+    }
+
+    /// The terrain grid as a mesh: a vertex at each cell centre (scene axes: x east, y the
+    /// elevation, z south), two triangles per square of four centres, vertex normals from the
+    /// grid's slope, static.
+    pub fn log_terrain(&self, dem: &crate::scene::terrain::Dem) -> Result<()> {
+        let (nc, nr, cs) = (dem.ncols, dem.nrows, dem.cellsize);
+        let centre = |r: usize, c: usize| ((c as f64 + 0.5) * cs, (r as f64 + 0.5) * cs);
+        let mut positions = Vec::with_capacity(nc * nr);
+        let mut normals = Vec::with_capacity(nc * nr);
+        for r in 0..nr {
+            for c in 0..nc {
+                let (x, z) = centre(r, c);
+                positions.push([x as f32, dem.heights[r * nc + c] as f32, z as f32]);
+                let d = 0.5 * cs;
+                let hx = (dem.height(x + d, z) - dem.height(x - d, z)) / cs;
+                let hz = (dem.height(x, z + d) - dem.height(x, z - d)) / cs;
+                let n = (1.0 + hx * hx + hz * hz).sqrt();
+                normals.push([(-hx / n) as f32, (1.0 / n) as f32, (-hz / n) as f32]);
+            }
+        }
+        let at = |r: usize, c: usize| (r * nc + c) as u32;
+        let mut triangles = Vec::with_capacity(2 * (nc - 1) * (nr - 1));
+        for r in 0..nr - 1 {
+            for c in 0..nc - 1 {
+                // Wound so the faces look up (+y) in the right-handed scene frame.
+                triangles.push([at(r, c), at(r + 1, c), at(r, c + 1)]);
+                triangles.push([at(r, c + 1), at(r + 1, c), at(r + 1, c + 1)]);
+            }
+        }
+        let mesh = Mesh3D::new(positions)
+            .with_triangle_indices(triangles)
+            .with_vertex_normals(normals)
+            .with_albedo_factor(rerun::datatypes::Rgba32::from_rgb(TERRAIN_COLOR[0], TERRAIN_COLOR[1], TERRAIN_COLOR[2]));
+        self.rec.log_static("terrain", &mesh).map_err(|e| rerun_error(&self.sink, e))
     }
 
     /// The wall particles, once, static.

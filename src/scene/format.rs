@@ -24,6 +24,9 @@ pub struct Scene {
     pub fluid: Vec<FluidBlock>,
     #[serde(default)]
     pub walls: Walls,
+    /// Terrain from a digital elevation model: solid below its surface.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terrain: Option<Terrain>,
     pub resolution: Resolution,
     #[serde(default)]
     pub numerics: Numerics,
@@ -168,6 +171,22 @@ pub struct Walls {
     /// Extra planar walls (an inclined floor): solid on the side opposite the normal.
     #[serde(default)]
     pub plane: Vec<Plane>,
+}
+
+/// Terrain from a digital elevation model (see [`super::terrain`] for the axes: x east,
+/// y up = elevation, z south, from the grid's north-west corner). Gravity must point down -y.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Terrain {
+    /// ESRI ASCII grid (.asc), relative to the scene file's directory and inside it.
+    pub file: String,
+    /// SHA-256 of the grid file, filled in when the scene is loaded (so the resolved scene,
+    /// and its hash, name the terrain's content).
+    #[serde(default, skip_deserializing, skip_serializing_if = "Option::is_none")]
+    pub sha256: Option<String>,
+    /// The grid, read when the scene file is loaded.
+    #[serde(skip)]
+    pub grid: Option<std::sync::Arc<super::terrain::Dem>>,
 }
 
 /// Tangential wall condition (Adami, Hu & Adams 2012).

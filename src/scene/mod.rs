@@ -8,6 +8,7 @@
 mod format;
 pub mod reference;
 pub mod resolve;
+pub mod terrain;
 mod validate;
 
 pub use format::*;
@@ -22,6 +23,9 @@ pub struct SceneFile {
     pub name: String,
     pub bytes: Vec<u8>,
     pub scene: Scene,
+    /// Files the scene refers to (the terrain grid), as (name in the scene, bytes): attached
+    /// to the log beside the scene, so a log carries everything its run read.
+    pub referenced: Vec<(String, Vec<u8>)>,
 }
 
 /// Reads, parses and validates a scene file.
@@ -31,9 +35,21 @@ pub fn load(path: &Path) -> Result<SceneFile> {
         .map_err(|e| Error::input(format!("{shown}: cannot read scene file: {e}")))?;
     let text = std::str::from_utf8(&bytes)
         .map_err(|_| Error::input(format!("{shown}: scene file is not UTF-8 text")))?;
-    let scene = parse(text, &shown)?;
+    let mut scene = parse(text, &shown)?;
+    let mut referenced = Vec::new();
+    if let Some(t) = scene.terrain.as_mut() {
+        let file = reference::resolve_reference(path, "terrain.file", &t.file)?;
+        let grid_bytes = std::fs::read(&file)
+            .map_err(|e| Error::input(format!("{shown}: terrain.file = \"{}\": cannot read it: {e}", t.file)))?;
+        let dem = terrain::Dem::parse_asc(&grid_bytes)
+            .map_err(|e| Error::input(format!("{shown}: terrain.file = \"{}\": {e}", t.file)))?;
+        t.sha256 = Some(dem.sha256.clone());
+        t.grid = Some(std::sync::Arc::new(dem));
+        referenced.push((t.file.clone(), grid_bytes));
+        validate::terrain(&scene).map_err(|m| Error::input(format!("{shown}: {m}")))?;
+    }
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    Ok(SceneFile { name, bytes, scene })
+    Ok(SceneFile { name, bytes, scene, referenced })
 }
 
 /// Parses and validates scene text; `origin` names the source in error messages.

@@ -133,7 +133,21 @@ fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
             layers * section.ceil() as u64
         })
         .sum();
-    let wall = padded - inside + planes;
+    // A terrain: one column per lattice point of the padded x-z face, each as deep as the
+    // wall over the steepest cell's normal.
+    let terrain: u64 = match scene.terrain.as_ref().and_then(|t| t.grid.as_ref()) {
+        Some(dem) => {
+            let cs = dem.cellsize;
+            let steepest = (0..dem.nrows)
+                .flat_map(|r| (0..dem.ncols).map(move |c| ((c as f64 + 0.5) * cs, (r as f64 + 0.5) * cs)))
+                .map(|(x, z)| dem.normal_y(x, z))
+                .fold(1.0, f64::min);
+            let columns: u64 = [0, 2].iter().map(|&a| if d.periodic[a] { lat.n_axis[a] } else { lat.n_axis[a] + 2 * layers }).product();
+            columns * ((layers as f64 / steepest).ceil() as u64 + 1)
+        }
+        None => 0,
+    };
+    let wall = padded - inside + planes + terrain;
     Plan { dx, fluid, wall, cells: lat.grid.cell_count(), support_over_dx: lat.kernel.support() / dx }
 }
 
@@ -264,6 +278,15 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
         .map(|p| (p.point, normalize(p.normal)))
         .collect();
     let signed = |x: [f64; 3], (p, n): &([f64; 3], [f64; 3])| dot(sub(x, *p), *n);
+    // The terrain, and the normal distance of a point above its surface (the surface taken
+    // as locally planar: the vertical gap times the normal's y component).
+    let terrain = match &scene.terrain {
+        Some(t) => Some(t.grid.clone().ok_or_else(|| {
+            Error::input(format!("terrain.file = \"{}\": the grid is read when the scene is loaded from its file", t.file))
+        })?),
+        None => None,
+    };
+    let above = |x: [f64; 3]| terrain.as_ref().map(|dem| (x[1] - dem.height(x[0], x[2])) * dem.normal_y(x[0], x[2]));
 
     // Fluid particles: lattice points inside any block and clear of every plane wall.
     let mut fluid_pos = Vec::new();
@@ -289,6 +312,9 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
                 // keeping every centre on the fluid side instead puts some particles dx/2
                 // from a wall particle and the start-up pressure spike jolts them at ~1 m/s.
                 if planes.iter().any(|pl| signed(x, pl) < 0.5 * dx - 1e-9 * dx) {
+                    continue;
+                }
+                if above(x).is_some_and(|s| s < 0.5 * dx - 1e-9 * dx) {
                     continue;
                 }
                 fluid_pos.push(x);
@@ -328,7 +354,7 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
                     continue;
                 }
                 let x = [lattice(0, i), lattice(1, j), lattice(2, k)];
-                if planes.iter().any(|pl| signed(x, pl) < -thickness) {
+                if planes.iter().any(|pl| signed(x, pl) < -thickness) || above(x).is_some_and(|s| s < -thickness) {
                     continue;
                 }
                 wall_pos.push(x);
@@ -338,6 +364,24 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
     // Inclined planes: their own lattice, `wall_layers` deep below the plane.
     for (p0, n) in &planes {
         plane_lattice(*p0, *n, dx, wall_layers, &d.min, &dmax, &d.periodic, thickness, &mut wall_pos);
+    }
+    // Terrain: under each lattice column, wall particles from normal depth dx/2 down to the
+    // wall thickness, spaced dx vertically (so their number density is 1/dx^3 at any slope,
+    // as on the plane lattice), kept inside the domain extended by the wall thickness.
+    if let Some(dem) = &terrain {
+        for k in rz.0..rz.1 {
+            for i in rx.0..rx.1 {
+                let (x, z) = (lattice(0, i), lattice(2, k));
+                let (h, ny) = (dem.height(x, z), dem.normal_y(x, z));
+                let mut y = h - 0.5 * dx / ny;
+                while (h - y) * ny < thickness {
+                    if y >= d.min[1] - thickness && y < dmax[1] + thickness {
+                        wall_pos.push([x, y, z]);
+                    }
+                    y -= dx;
+                }
+            }
+        }
     }
 
     // Sound speed from the largest expected speed.

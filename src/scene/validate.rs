@@ -199,3 +199,39 @@ fn mixture(m: &Mixture) -> Check {
     }
     Ok(())
 }
+
+/// Checks that need the terrain's grid (after it is read): gravity along -y (the grid's
+/// elevation axis), no periodic y, and a domain that the grid covers in x and z and whose
+/// height range the surface crosses.
+pub(super) fn terrain(s: &Scene) -> Check {
+    let Some(t) = &s.terrain else { return Ok(()) };
+    let Some(dem) = &t.grid else { return Ok(()) };
+    let g = s.gravity.acceleration();
+    if g[0] != 0.0 || g[2] != 0.0 || g[1] >= 0.0 {
+        return Err(format!(
+            "terrain: gravity must point down the grid's elevation axis, -y (now [{}, {}, {}]); set gravity.vector = [0, -9.81, 0]",
+            g[0], g[1], g[2]
+        ));
+    }
+    if s.domain.periodic[1] {
+        return Err("terrain: domain.periodic[1] (y, the elevation axis) cannot be periodic over a terrain".into());
+    }
+    let (ex, ez) = dem.extent();
+    let d = &s.domain;
+    for (a, name, extent) in [(0, "x (east)", ex), (2, "z (south)", ez)] {
+        if d.min[a] < 0.0 || d.max[a] > extent {
+            return Err(format!(
+                "domain: [{}, {}] on {name} reaches beyond the terrain grid, which covers [0, {extent}] m from its north-west corner; shrink the domain or extend the grid",
+                d.min[a], d.max[a]
+            ));
+        }
+    }
+    let (lo, hi) = dem.heights.iter().fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
+    if hi < d.min[1] || lo > d.max[1] {
+        return Err(format!(
+            "domain: y in [{}, {}] m does not reach the terrain, whose elevations are {lo} to {hi} m; set domain.min[1]/max[1] around them",
+            d.min[1], d.max[1]
+        ));
+    }
+    Ok(())
+}

@@ -273,3 +273,32 @@ def test_export_vtp_with_vtk(exported):
         np.testing.assert_array_equal(vtk_to_numpy(pd.GetArray(k)), c[k].astype(np.float32), err_msg=k)
     t = vtk_to_numpy(poly.GetFieldData().GetArray("TimeValue"))
     assert t[0] == pytest.approx(0.01)
+
+
+def test_replay_shows_the_terrain_as_a_mesh(tmp_path):
+    """A run on a DEM: the grid travels in the log and replays as a Mesh3D under the particles."""
+    import math
+
+    cs, ncols, nrows = 0.01, 60, 3
+    tan = math.tan(math.radians(30))
+    row = " ".join(f"{0.3 - tan * (c + 0.5) * cs:.9f}" for c in range(ncols))
+    (tmp_path / "slope.asc").write_text(
+        f"ncols {ncols}\nnrows {nrows}\nxllcorner 0\nyllcorner 0\ncellsize {cs}\n" + "\n".join([row] * nrows) + "\n")
+    text = (REPO / "examples" / "inclined_slide.toml").read_text()
+    plane = "[[walls.plane]]\npoint = [0.0, 0.3, 0.0]\nnormal = [0.5, 0.8660254037844386, 0.0]\n"
+    assert plane in text
+    text = text.replace(plane, "").replace("[resolution]", '[terrain]\nfile = "slope.asc"\n\n[resolution]')
+    (tmp_path / "dem.toml").write_text(text)
+    log = tmp_path / "dem.mcap"
+    powder("simulate", tmp_path / "dem.toml", "-o", log, "--until", "0.01", "--backend", "cpu", *SIM)
+    rrd = tmp_path / "dem.rrd"
+    powder("replay", log, "--save", rrd)
+    rows, schema = read_rrd(rrd)
+    assert "Entity path: /terrain\n" in schema + "\n", schema
+    col = column(rows, "/terrain:Mesh3D:vertex_positions")
+    meshes = [r[col] for r in rows if r[col] is not None]
+    assert meshes, "no terrain mesh in the recording"
+    vertices = meshes[0]
+    assert len(vertices) == ncols * nrows
+    # First vertex: the north-west cell's centre, at its elevation.
+    assert vertices[0] == pytest.approx([0.5 * cs, 0.3 - tan * 0.5 * cs, 0.5 * cs], abs=1e-6)
