@@ -12,6 +12,7 @@ pub mod error;
 pub mod inspect;
 pub mod model;
 pub mod output;
+pub mod peaks;
 pub mod record;
 pub mod render;
 pub mod replay;

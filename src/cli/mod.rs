@@ -30,6 +30,9 @@ pub enum Command {
     Golden(crate::check::GoldenArgs),
     /// Draw a frame of a log as a PNG (--at T) or an animation as a GIF (--from/--to/--fps).
     Render(crate::render::RenderArgs),
+    /// Peak flow thickness, velocity and pressure maps of a run on a terrain (.asc, .png),
+    /// and the AIMEC runout along a path.
+    Peaks(crate::peaks::PeaksArgs),
     /// Send a log to the Rerun viewer (a running one, a spawned one, or an .rrd file).
     Replay(crate::replay::ReplayArgs),
     /// Measure speed against accuracy: a named study of scenes, resolutions and options.
@@ -143,6 +146,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Golden(a) => crate::check::run_golden(&a),
         Command::Render(a) => crate::render::run(&a),
         Command::Replay(a) => crate::replay::run(&a),
+        Command::Peaks(a) => crate::peaks::run(&a),
         Command::Bench(a) => crate::bench::run(&a),
     }
 }

@@ -623,6 +623,23 @@ impl LogReader {
     }
 
     /// The file this reader reads.
+    /// The terrain grid of a run on a DEM, from the attachment of the file its resolved
+    /// scene names (`None` for a scene without terrain).
+    pub fn terrain(&self) -> Result<Option<crate::scene::terrain::Dem>> {
+        let resolved: Option<serde_json::Value> =
+            self.attachment(super::ATTACHMENT_RESOLVED_SCENE).and_then(|b| serde_json::from_slice(&b).ok());
+        let Some(file) = resolved.as_ref().and_then(|r| r["scene"]["terrain"]["file"].as_str().map(str::to_string)) else {
+            return Ok(None);
+        };
+        let shown = self.path.display();
+        let bytes = self
+            .attachment(&file)
+            .ok_or_else(|| Error::input(format!("{shown}: the run's terrain grid {file} is not attached to the log")))?;
+        crate::scene::terrain::Dem::parse_asc(&bytes)
+            .map(Some)
+            .map_err(|e| Error::input(format!("{shown}: the attached terrain grid {file}: {e}")))
+    }
+
     /// Reads past damaged chunks (a failed CRC, a broken compression stream) instead of
     /// refusing the log: for viewing and exporting what survives. Checks and goldens keep the
     /// default, which refuses a log with a damaged chunk (its curves would have holes).

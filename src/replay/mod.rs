@@ -96,22 +96,6 @@ impl RunFacts {
     }
 }
 
-/// The terrain grid of a run on a DEM, from the log's attachment of the file the resolved
-/// scene names (`None` for a scene without terrain).
-fn terrain_of(log: &LogReader) -> Result<Option<crate::scene::terrain::Dem>> {
-    let resolved: Option<serde_json::Value> =
-        log.attachment(ATTACHMENT_RESOLVED_SCENE).and_then(|b| serde_json::from_slice(&b).ok());
-    let Some(file) = resolved.as_ref().and_then(|r| r["scene"]["terrain"]["file"].as_str().map(str::to_string)) else {
-        return Ok(None);
-    };
-    let bytes = log.attachment(&file).ok_or_else(|| {
-        Error::input(format!("{}: the run's terrain grid {file} is not attached to the log", log.path().display()))
-    })?;
-    crate::scene::terrain::Dem::parse_asc(&bytes)
-        .map(Some)
-        .map_err(|e| Error::input(format!("{}: the attached terrain grid {file}: {e}", log.path().display())))
-}
-
 /// `powder replay`.
 pub fn run(a: &ReplayArgs) -> Result<()> {
     let sink = match (&a.connect, a.spawn, &a.save) {
@@ -182,7 +166,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     let scene_name = run.get("scene_file").cloned();
     let scene_text = scene_name.as_deref().and_then(|n| log.attachment(n)).map(|b| String::from_utf8_lossy(&b).into_owned());
     v.log_scene(&run, scene_name.as_deref().zip(scene_text.as_deref()))?;
-    if let Some(dem) = terrain_of(&log)? {
+    if let Some(dem) = log.terrain()? {
         v.log_terrain(&dem)?;
     }
 

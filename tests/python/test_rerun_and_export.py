@@ -302,3 +302,28 @@ def test_replay_shows_the_terrain_as_a_mesh(tmp_path):
     assert len(vertices) == ncols * nrows
     # First vertex: the north-west cell's centre, at its elevation.
     assert vertices[0] == pytest.approx([0.5 * cs, 0.3 - tan * 0.5 * cs, 0.5 * cs], abs=1e-6)
+
+
+def read_asc(path):
+    """An ESRI ASCII grid with numpy alone: (header dict, rows north first)."""
+    lines = Path(path).read_text().split("\n")
+    header = {}
+    for line in lines[:6]:
+        key, value = line.split()
+        header[key.lower()] = float(value)
+    return header, np.loadtxt(lines[6:], ndmin=2)
+
+
+def test_peak_rasters_read_with_numpy_and_keep_the_georeference(tmp_path):
+    for name in ["moving_layer.toml", "flat_10x5.asc"]:
+        (tmp_path / name).write_bytes((REPO / "tests" / "data" / name).read_bytes())
+    log = tmp_path / "layer.mcap"
+    powder("simulate", tmp_path / "moving_layer.toml", "-o", log, "--backend", "cpu", *SIM)
+    powder("peaks", log)
+    dem, heights = read_asc(tmp_path / "flat_10x5.asc")
+    for key, want in [("pft", 0.04), ("pfv", 0.5), ("ppr", 250.0)]:
+        header, grid = read_asc(tmp_path / f"layer_core_{key}.asc")
+        for k in ["ncols", "nrows", "xllcorner", "yllcorner", "cellsize"]:
+            assert header[k] == dem[k], (key, k)
+        assert grid.shape == heights.shape == (5, 10)
+        assert np.allclose(grid, want, rtol=0.05), (key, grid)
