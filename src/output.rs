@@ -56,16 +56,14 @@ pub fn claim(path: &Path, force: bool, flag: &str, inputs: &[&Path]) -> Result<(
 /// unwritable place fails here rather than after the work. `read` also opens it for reading.
 pub fn create(path: &Path, force: bool, flag: &str, inputs: &[&Path], read: bool) -> Result<File> {
     claim(path, force, flag, inputs)?;
-    let existing = std::fs::metadata(path).is_ok();
     let mut o = OpenOptions::new();
     o.read(read).write(true);
-    if existing {
+    match std::fs::metadata(path) {
         // Allowed by claim: --force on a regular file, or a device or pipe.
-        o.truncate(std::fs::metadata(path).is_ok_and(|m| m.is_file()));
-    } else {
+        Ok(m) => o.truncate(m.is_file()),
         // Atomic: a file that appeared since `claim` is not overwritten.
-        o.create_new(true);
-    }
+        Err(_) => o.create_new(true),
+    };
     o.open(path).map_err(|e| match e.kind() {
         ErrorKind::AlreadyExists => {
             Error::input(format!("{flag} {}: the file exists; pass --force to overwrite it, or name another file", path.display()))

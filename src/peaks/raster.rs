@@ -5,7 +5,7 @@
 use crate::check::plot::Canvas;
 use crate::render::colormap::viridis;
 use crate::scene::terrain::Dem;
-use crate::{Error, Result};
+use crate::Result;
 use std::path::Path;
 
 /// One peak field on the grid of a [`Dem`]: `values[row * ncols + col]`, row 0 north.
@@ -92,10 +92,7 @@ impl Raster {
         c.text(bx + 18, top, &format!("{hi:.3e}"), [0, 0, 0]);
         c.text(bx + 18, top + bh - 8, "0", [0, 0, 0]);
         c.text(bx + 18, top + bh / 2, unit, [0, 0, 0]);
-        c.save(path).map_err(|e| match e {
-            Error::Io(m) => Error::Io(m),
-            other => other,
-        })
+        c.save(path)
     }
 }
 

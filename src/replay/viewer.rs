@@ -222,9 +222,7 @@ impl Viewer {
             for c in 0..nc {
                 let (x, z) = centre(r, c);
                 positions.push([x as f32, dem.heights[r * nc + c] as f32, z as f32]);
-                let d = 0.5 * cs;
-                let hx = (dem.height(x + d, z) - dem.height(x - d, z)) / cs;
-                let hz = (dem.height(x, z + d) - dem.height(x, z - d)) / cs;
+                let (hx, hz) = dem.gradient(x, z);
                 let n = (1.0 + hx * hx + hz * hz).sqrt();
                 normals.push([(-hx / n) as f32, (1.0 / n) as f32, (-hz / n) as f32]);
             }

@@ -109,12 +109,18 @@ impl Dem {
         top * (1.0 - t) + bottom * t
     }
 
-    /// The y component of the unit upward surface normal at (x, z): 1 / sqrt(1 + |grad h|^2),
-    /// from central differences of `height` half a cell apart.
-    pub fn normal_y(&self, x: f64, z: f64) -> f64 {
+    /// The slope (dh/dx, dh/dz) at (x, z), from central differences of `height` half a
+    /// cell either side.
+    pub fn gradient(&self, x: f64, z: f64) -> (f64, f64) {
         let d = 0.5 * self.cellsize;
         let hx = (self.height(x + d, z) - self.height(x - d, z)) / (2.0 * d);
         let hz = (self.height(x, z + d) - self.height(x, z - d)) / (2.0 * d);
+        (hx, hz)
+    }
+
+    /// The y component of the unit upward surface normal at (x, z): 1 / sqrt(1 + |grad h|^2).
+    pub fn normal_y(&self, x: f64, z: f64) -> f64 {
+        let (hx, hz) = self.gradient(x, z);
         1.0 / (1.0 + hx * hx + hz * hz).sqrt()
     }
 
