@@ -54,7 +54,7 @@ struct Params {
     lap_scale: f32,   // 1 / laplacian lattice factor
     mix_coef: f32,    // 2 kappa / (V0 f_L)
     max_speed_scales: u32, // the speed limit scales with the particle's sound speed
-    _pad0: u32,
+    friction: f32,    // Coulomb coefficient of the bed (basal_friction.wgsl)
     _pad1: u32,
     _pad2: u32,
 }
@@ -167,4 +167,12 @@ fn neighbor_cell(c: vec3<i32>, o: vec3<i32>) -> i32 {
     if (P.periodic.y != 0u) { v.y = (v.y + n.y) % n.y; } else if (v.y < 0 || v.y >= n.y) { return -1; }
     if (P.periodic.z != 0u) { v.z = (v.z + n.z) % n.z; } else if (v.z < 0 || v.z >= n.z) { return -1; }
     return (v.z * n.y + v.y) * n.x + v.x;
+}
+
+// The pressure term of one pair's contribution to m_i a_i, e the unit vector from j to i,
+// each side's volume, density and pressure (mirrors pressure_pair in
+// src/solver/cpu/forces.rs; used by forces.wgsl and basal_friction.wgsl).
+fn pressure_pair(dw: f32, e: vec3<f32>, va: f32, rho_a: f32, p_a: f32, vb: f32, rho_b: f32, p_b: f32) -> vec3<f32> {
+    let p_ij = (rho_b * p_a + rho_a * p_b) / (rho_a + rho_b);
+    return -(va * va + vb * vb) * p_ij * dw * P.pressure_scale * e;
 }

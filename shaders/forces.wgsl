@@ -23,8 +23,7 @@ struct Side {
 fn pair_force(dw: f32, d: vec3<f32>, r: f32, a: Side, b: Side, viscous: bool) -> vec3<f32> {
     if (r <= 0.0) { return vec3<f32>(0.0); }
     let e = d / r;
-    let p_ij = (b.rho * a.p + a.rho * b.p) / (a.rho + b.rho);
-    var f = -(a.v * a.v + b.v * b.v) * p_ij * dw * P.pressure_scale * e;
+    var f = pressure_pair(dw, e, a.v, a.rho, a.p, b.v, b.rho, b.p);
     if (viscous) {
         let v = a.u - b.u;
         let denom = r * r + 0.01 * P.h * P.h;

@@ -38,6 +38,10 @@ impl Grid {
     }
 }
 
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
 /// The smooth switch-on (1 - cos(pi s))/2, s = t/T clamped to [0, 1].
 pub fn ramp_factor(t: f64, ramp: f64) -> f64 {
     if ramp <= 0.0 || t >= ramp {
@@ -94,6 +98,10 @@ pub struct Params {
     pub domain_max: [f64; 3],
     pub periodic: [bool; 3],
     pub slip: Slip,
+    /// Coulomb friction coefficient of the bed (0: frictionless; see
+    /// `solver::cpu::basal_friction`).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub friction: f64,
     /// Rest volume of every particle [m^3] (1 / lattice kernel sum).
     pub volume0: f64,
     /// Mass of every fluid particle [kg].

@@ -171,6 +171,18 @@ pub struct Walls {
     /// Extra planar walls (an inclined floor): solid on the side opposite the normal.
     #[serde(default)]
     pub plane: Vec<Plane>,
+    /// Coulomb friction coefficient mu = tan(delta) of the bed (every wall, plane and
+    /// terrain), delta the bed friction angle. A particle pressed onto a wall with normal
+    /// load N slides against a tangential force mu N, and sticks while the other forces
+    /// along the wall stay below mu N (snow on snow: about 0.15-0.6; AvaFrame's com1DFA
+    /// default 0.155). 0: frictionless. Needs `slip = "free-slip"`: the friction law is
+    /// the bed's whole tangential stress. See `solver::cpu::basal_friction`.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub friction: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// Terrain from a digital elevation model (see [`super::terrain`] for the axes: x east,

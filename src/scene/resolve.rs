@@ -457,6 +457,7 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
         domain_max: dmax,
         periodic: d.periodic,
         slip: scene.walls.slip,
+        friction: scene.walls.friction,
         volume0,
         mass: rho0 * volume0,
         laplacian_factor: kernel.laplacian_lattice_factor(dx),

@@ -102,6 +102,10 @@ pub(super) fn validate(s: &Scene) -> Check {
         }
     }
 
+    range("walls.friction", s.walls.friction, 0.0, 10.0, false, "Coulomb coefficient tan(delta) of the bed; 0 is frictionless, snow on snow 0.15-0.6")?;
+    if s.walls.friction > 0.0 && s.walls.slip != Slip::FreeSlip {
+        return Err("walls.friction: a Coulomb bed is the walls' whole tangential stress; set walls.slip = \"free-slip\" (no-slip would hold the fluid at the wall whatever the friction)".into());
+    }
     for (i, p) in s.walls.plane.iter().enumerate() {
         vec3(&format!("walls.plane[{i}].point"), p.point)?;
         vec3(&format!("walls.plane[{i}].normal"), p.normal)?;
@@ -142,6 +146,9 @@ pub(super) fn validate(s: &Scene) -> Check {
         }
         if !s.walls.plane.is_empty() {
             return Err("walls.plane: the thesis formulation only knows its box; remove [[walls.plane]] or use formulation = \"powder\"".into());
+        }
+        if s.walls.friction > 0.0 {
+            return Err("walls.friction: the thesis formulation's walls stop particles and have no friction law; remove walls.friction or use formulation = \"powder\"".into());
         }
     }
     range("numerics.smoothing_ratio", n.smoothing_ratio, 0.8, 4.0, false, "h/dx; 1.2-2.0 is usual")?;

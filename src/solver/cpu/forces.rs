@@ -38,6 +38,15 @@ pub struct WallView<'a> {
     pub p: &'a [f64],
 }
 
+/// The pressure term of one pair's contribution to m_i a_i, with e the unit vector from j
+/// to i and the sides' (volume, density, pressure).
+#[inline]
+pub(super) fn pressure_pair(params: &Params, dw: f64, e: [f64; 3], (vi, rho_i, p_i): (f64, f64, f64), (vj, rho_j, p_j): (f64, f64, f64)) -> [f64; 3] {
+    let p_ij = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
+    let fp = -(vi * vi + vj * vj) * p_ij * dw / params.gradient_factor;
+    e.map(|c| fp * c)
+}
+
 /// Contribution of one pair to m_i a_i (without gravity).
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -54,9 +63,7 @@ fn pair_force(
         return [0.0; 3];
     }
     let e = d.map(|c| c / r);
-    let p_ij = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
-    let fp = -(vi * vi + vj * vj) * p_ij * dw / params.gradient_factor;
-    let mut f = e.map(|c| fp * c);
+    let mut f = pressure_pair(params, dw, e, (vi, rho_i, p_i), (vj, rho_j, p_j));
     if viscous {
         let v = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
         let eta2 = 0.01 * params.h * params.h;

@@ -10,6 +10,7 @@
 //! index; then the walls likewise), so nothing depends on the number of threads
 //! (`tests/cpu_speed_invariance.rs`).
 
+pub mod basal_friction;
 pub mod density;
 pub mod dutykh_coupling;
 pub mod fick_mixing;
@@ -162,7 +163,7 @@ impl CpuSolver {
             clock: PassClock::default(),
             profiling: false,
         };
-        s.evaluate();
+        s.evaluate(0.0);
         s
     }
 
@@ -205,8 +206,10 @@ impl CpuSolver {
         h
     }
 
-    /// Neighbour search, density, wall pressure and forces at the current positions.
-    fn evaluate(&mut self) {
+    /// Neighbour search, density, wall pressure and forces at the current positions, and
+    /// the terms the scene asks for; `dt` is the step they will be integrated over (0
+    /// before the first; the bed friction needs it).
+    fn evaluate(&mut self, dt: f64) {
         // Forces act with gravity as it is at the state's time (the ramp, if any).
         let prm = &Params { gravity: self.params.gravity_at(self.t), ..self.params.clone() };
         // cell_keys, radix sort + cell_ranges (a stable counting sort), reorder.
@@ -269,26 +272,32 @@ impl CpuSolver {
         forces::forces(prm, &fluid, &wall, &self.lists, &mut self.acc);
         self.clock.mark("forces");
         // The mixture's passes, each only when the scene asks for its term.
-        let Some(mix) = &prm.mixture else { return };
-        if mix.mixing {
-            fick_mixing::fick_mixing(prm, &self.volume, &self.phi, &self.lists, &mut self.dphi);
-            self.clock.mark("fick_mixing");
+        if let Some(mix) = &prm.mixture {
+            if mix.mixing {
+                fick_mixing::fick_mixing(prm, &self.volume, &self.phi, &self.lists, &mut self.dphi);
+                self.clock.mark("fick_mixing");
+            }
+            if mix.coupling {
+                dutykh_coupling::dutykh_coupling(prm, &fluid, &wall, &self.wall_phi, &self.lists, &mut self.acc);
+                self.clock.mark("dutykh_coupling");
+            }
+            if mix.log_laplacian {
+                log_laplacian::log_laplacian(prm, &fluid, &self.lists, &mut self.alpha);
+                self.clock.mark("log_laplacian");
+                log_laplacian::log_laplacian_force(prm, &fluid, &self.alpha, &self.lists, &mut self.acc);
+                self.clock.mark("log_laplacian_force");
+            }
         }
-        if mix.coupling {
-            dutykh_coupling::dutykh_coupling(prm, &fluid, &wall, &self.wall_phi, &self.lists, &mut self.acc);
-            self.clock.mark("dutykh_coupling");
-        }
-        if mix.log_laplacian {
-            log_laplacian::log_laplacian(prm, &fluid, &self.lists, &mut self.alpha);
-            self.clock.mark("log_laplacian");
-            log_laplacian::log_laplacian_force(prm, &fluid, &self.alpha, &self.lists, &mut self.acc);
-            self.clock.mark("log_laplacian_force");
+        // Last: the friction limits the slip every other term produces.
+        if prm.friction > 0.0 {
+            basal_friction::basal_friction(prm, dt, &fluid, &wall, &self.lists, &mut self.acc);
+            self.clock.mark("basal_friction");
         }
     }
 
     /// One kick-drift-kick step of at most `remaining` seconds. Order of passes (the GPU
     /// encodes the same): reduce -> dt -> kick_drift -> cell_keys/sort/reorder ->
-    /// density -> wall_pressure -> forces -> kick. Returns the dt taken, or the failure.
+    /// density -> wall_pressure -> forces -> (mixture terms, basal_friction) -> kick. Returns the dt taken, or the failure.
     pub fn step(&mut self, remaining: f64) -> std::result::Result<f64, Failure> {
         self.clock.start(self.profiling);
         let r = self.reduce_state();
@@ -307,7 +316,7 @@ impl CpuSolver {
         }
         self.clock.mark("kick_drift");
         self.t += dt;
-        self.evaluate();
+        self.evaluate(dt);
         integrate::kick(dt, &mut self.vel, &self.acc);
         if mixing {
             integrate::mix(dt, &mut self.phi, &self.dphi);

@@ -57,7 +57,8 @@ pub struct GpuParams {
     pub lap_scale: f32,
     pub mix_coef: f32,
     pub max_speed_scales: u32,
-    pub pad: [u32; 3],
+    pub friction: f32,
+    pub pad: [u32; 2],
 }
 
 fn v4(a: [f64; 3]) -> [f32; 4] {
@@ -133,7 +134,8 @@ impl GpuParams {
             lap_scale: (1.0 / f_l) as f32,
             mix_coef: mf(&|m| 2.0 * m.kappa / (p.volume0 * f_l)),
             max_speed_scales: p.max_speed_scales as u32,
-            pad: [0; 3],
+            friction: p.friction as f32,
+            pad: [0; 2],
         }
     }
 }

@@ -19,6 +19,7 @@ pub const FICK_MIXING: &str = include_str!("../../../shaders/fick_mixing.wgsl");
 pub const DUTYKH_COUPLING: &str = include_str!("../../../shaders/dutykh_coupling.wgsl");
 pub const LOG_LAPLACIAN: &str = include_str!("../../../shaders/log_laplacian.wgsl");
 pub const LOG_LAPLACIAN_FORCE: &str = include_str!("../../../shaders/log_laplacian_force.wgsl");
+pub const BASAL_FRICTION: &str = include_str!("../../../shaders/basal_friction.wgsl");
 pub const KICK_DRIFT: &str = include_str!("../../../shaders/kick_drift.wgsl");
 pub const KICK: &str = include_str!("../../../shaders/kick.wgsl");
 pub const REDUCE_PARTIALS: &str = include_str!("../../../shaders/reduce_partials.wgsl");

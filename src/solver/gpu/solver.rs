@@ -90,6 +90,8 @@ pub struct GpuSolver {
     fick_mixing: Option<Pass>,
     dutykh_coupling: Option<Pass>,
     log_laplacian: Option<(Pass, Pass)>,
+    /// The bed friction, when the scene's walls have one.
+    basal_friction: Option<Pass>,
     kick_drift: Pass,
     kick: Pass,
     reduce_partials: Pass,
@@ -233,6 +235,18 @@ impl GpuSolver {
         } else {
             None
         };
+        let basal_friction = if params.friction > 0.0 {
+            Some(make(
+                "basal_friction",
+                pass_source(k, shaders::BASAL_FRICTION),
+                "main",
+                &[u, &pos, &vel, &dens, &wall_pos, &wall_state, &wall_cells, &acc, &clock],
+                n,
+                WG,
+            )?)
+        } else {
+            None
+        };
         let kick_drift = make("kick_drift", pass_source(k, shaders::KICK_DRIFT), "main", &[u, &clock, &acc, &pos, &vel], n, WG)?;
         let kick = make("kick", pass_source(k, shaders::KICK), "main", &[u, &clock, &acc, &vel], n, WG)?;
         let reduce_partials = make(
@@ -279,6 +293,7 @@ impl GpuSolver {
             fick_mixing,
             dutykh_coupling,
             log_laplacian,
+            basal_friction,
             kick_drift,
             kick,
             reduce_partials,
@@ -369,6 +384,9 @@ impl GpuSolver {
         if let Some((lap, force)) = &self.log_laplacian {
             passes.push(("log_laplacian", lap));
             passes.push(("log_laplacian_force", force));
+        }
+        if let Some(p) = &self.basal_friction {
+            passes.push(("basal_friction", p));
         }
         self.record(enc, &passes, timer);
     }

@@ -1,0 +1,97 @@
+//! Coulomb friction of the bed (`shaders/basal_friction.wgsl`): the tangential stress a
+//! wall exerts on the fluid it holds up, at most `mu` times the normal load, as in the
+//! Coulomb and Voellmy laws of avalanche models (Savage & Hutter 1989; AvaFrame com1DFA).
+//!
+//! Per fluid particle i near a wall (walls are static):
+//!
+//! - the bed normal n_i = unit(sum_w -dW/dr e_iw), the direction from the wall particles
+//!   around i towards i (a geometric normal, independent of the pressures);
+//! - the normal load a_n = max(0, a_w . n_i), a_w the walls' pressure force on i per unit
+//!   mass (the pressure term of `forces`, summed over the wall neighbours only): a wall
+//!   that pulls (negative pressure) carries no load;
+//! - the slip the step would reach without friction, u = v_t + dt a_t (the tangential parts
+//!   of the velocity and of every other acceleration);
+//! - the friction a_f = -min(mu a_n, |u|/dt) u/|u|: full Coulomb friction while sliding;
+//!   when that would reverse the slip within the step, exactly what stops it (static
+//!   friction, the particle sticks). This is the projection depth-averaged codes use so
+//!   that friction never accelerates; it needs the step's dt, so the pass runs after the
+//!   step is chosen, as the last term of the evaluation.
+//!
+//! The total friction on a resting or uniformly sliding block is mu times the load its
+//! bottom layer passes to the bed, mu M g cos(theta) on a slope, whatever happens inside.
+//! With dt = 0 (the evaluation before the first step) there is no friction.
+
+use super::forces::{FluidView, WallView, pressure_pair};
+use super::neighbors::{CHUNK, NeighborLists, Search};
+use crate::model::Params;
+use rayon::prelude::*;
+
+/// Adds the bed friction to `acc` (which holds every other acceleration). `dt` is the step
+/// the accelerations will be integrated over (0: none yet).
+pub fn basal_friction(
+    params: &Params,
+    dt: f64,
+    fluid: &FluidView,
+    wall: &WallView,
+    lists: &NeighborLists,
+    acc: &mut [[f64; 3]],
+) {
+    if dt <= 0.0 || params.friction <= 0.0 {
+        return;
+    }
+    let search = Search::new(params);
+    let v0 = params.volume0;
+    acc.par_chunks_mut(CHUNK).zip(&lists.chunks).enumerate().for_each(|(c, (acc, list))| {
+        for (k, ai) in acc.iter_mut().enumerate() {
+            let wl = &list.wall;
+            if wl.range(k).is_empty() {
+                continue;
+            }
+            let i = c * CHUNK + k;
+            let xi = fluid.pos[i];
+            let (vi, rho_i, p_i) = (fluid.volume[i], fluid.rho[i], fluid.p[i]);
+            let (mut push, mut normal) = ([0.0; 3], [0.0; 3]);
+            for n in wl.range(k) {
+                let w = wl.j[n] as usize;
+                let r = wl.r[n];
+                if r <= 0.0 {
+                    continue;
+                }
+                let d = search.separation(xi, wall.pos[w]);
+                let e = d.map(|x| x / r);
+                let f = pressure_pair(params, wl.dw[n], e, (vi, rho_i, p_i), (v0, wall.rho[w], wall.p[w]));
+                for a in 0..3 {
+                    push[a] += f[a];
+                    normal[a] -= wl.dw[n] * e[a];
+                }
+            }
+            let len = norm(normal);
+            if len <= 0.0 {
+                continue;
+            }
+            let nrm = normal.map(|x| x / len);
+            let m = params.particle_mass(fluid.phi[i]);
+            let load = (dot(push, nrm) / m).max(0.0);
+            let v = fluid.vel[i];
+            let (vn, an) = (dot(v, nrm), dot(*ai, nrm));
+            // Slip the step reaches without friction.
+            let u = [0, 1, 2].map(|a| (v[a] - vn * nrm[a]) + dt * (ai[a] - an * nrm[a]));
+            let slip = norm(u);
+            if slip <= 0.0 {
+                continue;
+            }
+            let mag = (params.friction * load).min(slip / dt);
+            for a in 0..3 {
+                ai[a] -= mag * u[a] / slip;
+            }
+        }
+    });
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
