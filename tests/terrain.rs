@@ -119,3 +119,59 @@ fn a_scene_cannot_reach_a_grid_outside_its_directory() {
     let e = scene::load(&path).unwrap_err().to_string();
     assert!(e.contains("beyond the terrain grid"), "{e}");
 }
+
+/// The slope as a 16-bit PNG height map (elevation [-0.05, 0.3] m: steps of 5.3 um) places
+/// the same fluid and, to the quantisation, the same walls as the ESRI grid; a log of a
+/// run on it gives the grid back (what `replay` and `peaks` read).
+#[test]
+fn a_16_bit_png_height_map_is_the_same_terrain_as_the_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let asc_scene = dem_scene(dir.path());
+    let asc = scene::load(&asc_scene).unwrap();
+    let grid = asc.scene.terrain.as_ref().unwrap().grid.clone().unwrap();
+    let (lo, hi) = (-0.05, 0.3);
+    let mut png_bytes = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut png_bytes, grid.ncols as u32, grid.nrows as u32);
+        enc.set_color(png::ColorType::Grayscale);
+        enc.set_depth(png::BitDepth::Sixteen);
+        let data: Vec<u8> = grid.heights.iter().flat_map(|h| (((h - lo) / (hi - lo) * 65535.0).round() as u16).to_be_bytes()).collect();
+        enc.write_header().unwrap().write_image_data(&data).unwrap();
+    }
+    std::fs::write(dir.path().join("slope.png"), &png_bytes).unwrap();
+    let text = std::fs::read_to_string(&asc_scene).unwrap().replace(
+        "file = \"slope.asc\"",
+        "file = \"slope.png\"\ncellsize = 0.01\nelevation = [-0.05, 0.3]\norigin = [2600000, 1200000]",
+    );
+    let png_scene = dir.path().join("png_slide.toml");
+    std::fs::write(&png_scene, &text).unwrap();
+    let png = scene::load(&png_scene).unwrap();
+    let png_grid = png.scene.terrain.as_ref().unwrap().grid.clone().unwrap();
+    assert_eq!((png_grid.ncols, png_grid.nrows, png_grid.xllcorner, png_grid.yllcorner), (grid.ncols, grid.nrows, grid.xllcorner, grid.yllcorner));
+    let worst = grid.heights.iter().zip(&png_grid.heights).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(worst <= 0.5 * (hi - lo) / 65535.0 + 1e-12, "heights differ by {worst} m");
+    let (a, b) = (scene::resolve(&asc.scene, &Overrides::default()).unwrap(), scene::resolve(&png.scene, &Overrides::default()).unwrap());
+    assert_eq!(a.fluid_pos, b.fluid_pos);
+    assert_eq!(a.wall_pos.len(), b.wall_pos.len());
+    let shift = a.wall_pos.iter().zip(&b.wall_pos).map(|(p, q)| (0..3).map(|k| (p[k] - q[k]).abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
+    assert!(shift < 1e-5, "walls moved by {shift} m");
+    // An ESRI grid refuses the PNG keys; a PNG without them is refused.
+    std::fs::write(&png_scene, text.replace("slope.png", "slope.asc")).unwrap();
+    let e = scene::load(&png_scene).unwrap_err().to_string();
+    assert!(e.contains("terrain.cellsize is for PNG height maps"), "{e}");
+    std::fs::write(&png_scene, text.replace("cellsize = 0.01\n", "")).unwrap();
+    let e = scene::load(&png_scene).unwrap_err().to_string();
+    assert!(e.contains("needs terrain.cellsize"), "{e}");
+    // The log carries the map, and reads it back as the same grid.
+    std::fs::write(&png_scene, &text).unwrap();
+    let res = scene::resolve(&png.scene, &Overrides { until: Some(0.002), ..Default::default() }).unwrap();
+    let path = dir.path().join("png.mcap");
+    let mut log = powder::record::LogWriter::create(&path, &Default::default(), "png_slide.toml", text.as_bytes(), &res.to_json()).unwrap();
+    for (name, bytes) in &png.referenced {
+        log.attach_referenced(name, bytes).unwrap();
+    }
+    let mut cpu = powder::solver::cpu::CpuSolver::new(&res);
+    powder::solver::driver::run(&mut cpu, &res, log, &powder::solver::driver::NoProgress, &std::sync::atomic::AtomicBool::new(false)).unwrap();
+    let back = powder::record::LogReader::open(&path).unwrap().terrain().unwrap().unwrap();
+    assert_eq!(back.heights, png_grid.heights);
+}

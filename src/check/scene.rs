@@ -24,6 +24,7 @@ const IDENTITY: &[&str] = &[
     "scene.name",
     "scene.domain",
     "scene.fluid",
+    "scene.release",
     "scene.walls.plane",
     "scene.terrain",
     "fluid_particles",

@@ -628,14 +628,22 @@ impl LogReader {
     pub fn terrain(&self) -> Result<Option<crate::scene::terrain::Dem>> {
         let resolved: Option<serde_json::Value> =
             self.attachment(super::ATTACHMENT_RESOLVED_SCENE).and_then(|b| serde_json::from_slice(&b).ok());
-        let Some(file) = resolved.as_ref().and_then(|r| r["scene"]["terrain"]["file"].as_str().map(str::to_string)) else {
+        let Some(mut section) = resolved.as_ref().map(|r| r["scene"]["terrain"].clone()).filter(|t| !t.is_null()) else {
             return Ok(None);
         };
+        // The content hash is recorded for the scene's identity, not read from scenes.
+        if let Some(t) = section.as_object_mut() {
+            t.remove("sha256");
+        }
         let shown = self.path.display();
+        let terrain: crate::scene::Terrain = serde_json::from_value(section)
+            .map_err(|e| Error::input(format!("{shown}: the resolved scene's terrain section: {e}")))?;
+        let file = &terrain.file;
         let bytes = self
-            .attachment(&file)
+            .attachment(file)
             .ok_or_else(|| Error::input(format!("{shown}: the run's terrain grid {file} is not attached to the log")))?;
-        crate::scene::terrain::Dem::parse_asc(&bytes)
+        terrain
+            .read_grid(&bytes)
             .map(Some)
             .map_err(|e| Error::input(format!("{shown}: the attached terrain grid {file}: {e}")))
     }

@@ -21,7 +21,11 @@ pub struct Scene {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mixture: Option<Mixture>,
     /// Blocks of fluid, filled with particles on the scene lattice.
+    #[serde(default)]
     pub fluid: Vec<FluidBlock>,
+    /// Release areas on the terrain: polygons filled with snow to a thickness.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub release: Vec<Release>,
     #[serde(default)]
     pub walls: Walls,
     /// Terrain from a digital elevation model: solid below its surface.
@@ -161,6 +165,51 @@ pub struct FluidBlock {
     pub phi: Option<f64>,
 }
 
+/// A release area on the terrain (see [`super::release`]): the lattice points above the
+/// polygon whose normal distance from the surface is within `thickness` (beyond the dx/2
+/// every fluid keeps from a wall), so the released volume is the polygon's area on the
+/// slope times the thickness. Needs `[terrain]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Release {
+    /// The outline as (x, z) points in scene metres (x east, z south from the grid's
+    /// north-west corner); the first point may be repeated at the end. Or `file`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polygon: Option<Vec<[f64; 2]>>,
+    /// A GeoJSON file (Polygon or MultiPolygon, bare or in Features) in the terrain grid's
+    /// map coordinates (easting, northing), relative to the scene file's directory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+    /// SHA-256 of `file`, filled in when the scene is loaded.
+    #[serde(default, skip_deserializing, skip_serializing_if = "Option::is_none")]
+    pub sha256: Option<String>,
+    /// Release thickness [m], measured normal to the terrain (AvaFrame's convention).
+    pub thickness: f64,
+    /// Initial velocity [m/s].
+    #[serde(default)]
+    pub velocity: [f64; 3],
+    /// Snow volume fraction of a mixture scene (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi: Option<f64>,
+    /// The rings of `file` in scene coordinates, read when the scene is loaded.
+    #[serde(skip)]
+    pub rings: Option<std::sync::Arc<super::release::Rings>>,
+}
+
+impl Release {
+    /// The outline's rings in scene (x, z), or why there are none yet (a `file` not read).
+    pub fn outline(&self) -> Result<super::release::Rings, String> {
+        match (&self.polygon, &self.rings) {
+            (Some(p), _) => Ok(vec![p.clone()]),
+            (None, Some(r)) => Ok(r.as_ref().clone()),
+            (None, None) => Err(format!(
+                "file = \"{}\": the polygon is read when the scene is loaded from its file",
+                self.file.as_deref().unwrap_or("")
+            )),
+        }
+    }
+}
+
 /// Wall behaviour and extra wall geometry.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Default)]
 #[serde(deny_unknown_fields)]
@@ -190,8 +239,20 @@ fn is_zero(v: &f64) -> bool {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Terrain {
-    /// ESRI ASCII grid (.asc), relative to the scene file's directory and inside it.
+    /// ESRI ASCII grid (.asc) or grayscale PNG height map (8 or 16 bits), relative to the
+    /// scene file's directory and inside it.
     pub file: String,
+    /// A PNG height map's pixel size [m] (an ESRI grid carries its own `cellsize`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cellsize: Option<f64>,
+    /// A PNG height map's elevations of black and of full white [m]; grey levels between
+    /// map linearly (16 bits: steps of (max - min) / 65535).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elevation: Option<[f64; 2]>,
+    /// A PNG height map's georeference: easting and northing of its south-west corner [m]
+    /// (the rasters `powder peaks` writes carry it). Default [0, 0].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<[f64; 2]>,
     /// SHA-256 of the grid file, filled in when the scene is loaded (so the resolved scene,
     /// and its hash, name the terrain's content).
     #[serde(default, skip_deserializing, skip_serializing_if = "Option::is_none")]
@@ -199,6 +260,26 @@ pub struct Terrain {
     /// The grid, read when the scene file is loaded.
     #[serde(skip)]
     pub grid: Option<std::sync::Arc<super::terrain::Dem>>,
+}
+
+impl Terrain {
+    /// Reads the grid from the file's bytes: a PNG height map (by its signature) with this
+    /// section's `cellsize`, `elevation` and `origin`, or an ESRI ASCII grid, which refuses
+    /// those keys (it has its own header).
+    pub fn read_grid(&self, bytes: &[u8]) -> Result<super::terrain::Dem, String> {
+        if bytes.starts_with(super::terrain::PNG_SIGNATURE) {
+            let cellsize = self.cellsize.ok_or("a PNG height map needs terrain.cellsize, the pixel size in m")?;
+            let elevation = self.elevation.ok_or("a PNG height map needs terrain.elevation = [black, white], the heights in m of grey levels 0 and full")?;
+            super::terrain::Dem::parse_png(bytes, cellsize, elevation, self.origin.unwrap_or([0.0, 0.0]))
+        } else {
+            for (key, given) in [("cellsize", self.cellsize.is_some()), ("elevation", self.elevation.is_some()), ("origin", self.origin.is_some())] {
+                if given {
+                    return Err(format!("terrain.{key} is for PNG height maps; an ESRI ASCII grid's header gives it, remove terrain.{key}"));
+                }
+            }
+            super::terrain::Dem::parse_asc(bytes)
+        }
+    }
 }
 
 /// Tangential wall condition (Adami, Hu & Adams 2012).

@@ -7,6 +7,7 @@
 
 mod format;
 pub mod reference;
+pub mod release;
 pub mod resolve;
 pub mod terrain;
 mod validate;
@@ -23,7 +24,7 @@ pub struct SceneFile {
     pub name: String,
     pub bytes: Vec<u8>,
     pub scene: Scene,
-    /// Files the scene refers to (the terrain grid), as (name in the scene, bytes): attached
+    /// Files the scene refers to (the terrain grid, release polygons), as (name in the scene, bytes): attached
     /// to the log beside the scene, so a log carries everything its run read.
     pub referenced: Vec<(String, Vec<u8>)>,
 }
@@ -41,12 +42,27 @@ pub fn load(path: &Path) -> Result<SceneFile> {
         let file = reference::resolve_reference(path, "terrain.file", &t.file)?;
         let grid_bytes = std::fs::read(&file)
             .map_err(|e| Error::input(format!("{shown}: terrain.file = \"{}\": cannot read it: {e}", t.file)))?;
-        let dem = terrain::Dem::parse_asc(&grid_bytes)
+        let dem = t.read_grid(&grid_bytes)
             .map_err(|e| Error::input(format!("{shown}: terrain.file = \"{}\": {e}", t.file)))?;
         t.sha256 = Some(dem.sha256.clone());
         t.grid = Some(std::sync::Arc::new(dem));
         referenced.push((t.file.clone(), grid_bytes));
         validate::terrain(&scene).map_err(|m| Error::input(format!("{shown}: {m}")))?;
+    }
+    let dem = scene.terrain.as_ref().and_then(|t| t.grid.clone());
+    for (i, r) in scene.release.iter_mut().enumerate() {
+        let Some(f) = r.file.clone() else { continue };
+        let key = format!("release[{i}].file");
+        let file = reference::resolve_reference(path, &key, &f)?;
+        let bytes = std::fs::read(&file).map_err(|e| Error::input(format!("{shown}: {key} = \"{f}\": cannot read it: {e}")))?;
+        // validate() has refused a release without a terrain.
+        let Some(dem) = &dem else { continue };
+        let rings = release::parse_geojson(&bytes, dem).map_err(|e| Error::input(format!("{shown}: {key} = \"{f}\": {e}")))?;
+        r.sha256 = Some(terrain::sha256_hex(&bytes));
+        r.rings = Some(std::sync::Arc::new(rings));
+        if !referenced.iter().any(|(n, _)| *n == f) {
+            referenced.push((f, bytes));
+        }
     }
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     Ok(SceneFile { name, bytes, scene, referenced })

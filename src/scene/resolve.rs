@@ -115,7 +115,24 @@ fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
                 })
                 .product()
         };
-        scene.fluid.iter().map(per_block).sum::<u64>().min(inside)
+        let blocks: u64 = scene.fluid.iter().map(per_block).sum();
+        // A release: the lattice columns over its bounding box, each as deep as the
+        // thickness over the steepest cell's normal, plus one.
+        let releases: u64 = scene
+            .release
+            .iter()
+            .map(|r| {
+                let Ok(rings) = r.outline() else { return 0 };
+                let (lo, hi) = super::release::bounds(&rings);
+                let cols = |a: usize, (l, h): (f64, f64)| {
+                    let len = h.min(lat.dmax[a]) - l.max(d.min[a]);
+                    if len > 0.0 { ((len / dx).ceil() + 1.0).min(lat.n_axis[a] as f64) as u64 } else { 0 }
+                };
+                let depth = ((r.thickness / (dx * steepest_normal(scene))).ceil() as u64 + 1).min(lat.n_axis[1]);
+                cols(0, (lo[0], hi[0])) * cols(2, (lo[1], hi[1])) * depth
+            })
+            .sum();
+        (blocks + releases).min(inside)
     };
     let layers = lat.wall_layers as u64;
     let padded: u64 = (0..3).map(|a| if d.periodic[a] { lat.n_axis[a] } else { lat.n_axis[a] + 2 * layers }).product();
@@ -136,19 +153,25 @@ fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
     // A terrain: one column per lattice point of the padded x-z face, each as deep as the
     // wall over the steepest cell's normal.
     let terrain: u64 = match scene.terrain.as_ref().and_then(|t| t.grid.as_ref()) {
-        Some(dem) => {
-            let cs = dem.cellsize;
-            let steepest = (0..dem.nrows)
-                .flat_map(|r| (0..dem.ncols).map(move |c| ((c as f64 + 0.5) * cs, (r as f64 + 0.5) * cs)))
-                .map(|(x, z)| dem.normal_y(x, z))
-                .fold(1.0, f64::min);
+        Some(_) => {
             let columns: u64 = [0, 2].iter().map(|&a| if d.periodic[a] { lat.n_axis[a] } else { lat.n_axis[a] + 2 * layers }).product();
-            columns * ((layers as f64 / steepest).ceil() as u64 + 1)
+            columns * ((layers as f64 / steepest_normal(scene)).ceil() as u64 + 1)
         }
         None => 0,
     };
     let wall = padded - inside + planes + terrain;
     Plan { dx, fluid, wall, cells: lat.grid.cell_count(), support_over_dx: lat.kernel.support() / dx }
+}
+
+/// The smallest y component of the terrain's surface normal over its cell centres (1
+/// without a terrain): how much deeper than along y a normal depth reaches.
+fn steepest_normal(scene: &Scene) -> f64 {
+    let Some(dem) = scene.terrain.as_ref().and_then(|t| t.grid.as_ref()) else { return 1.0 };
+    let cs = dem.cellsize;
+    (0..dem.nrows)
+        .flat_map(|r| (0..dem.ncols).map(move |c| ((c as f64 + 0.5) * cs, (r as f64 + 0.5) * cs)))
+        .map(|(x, z)| dem.normal_y(x, z))
+        .fold(1.0, f64::min)
 }
 
 /// Axes are indexed together across several arrays, hence index loops.
@@ -197,7 +220,7 @@ fn prepare(scene: &Scene, ov: &Overrides) -> Result<(Scene, Lattice)> {
     let dx = match (scene.resolution.spacing, scene.resolution.particles) {
         (Some(dx), _) => dx,
         (None, Some(n)) if ambient => ((0..3).map(|a| d.max[a] - d.min[a]).product::<f64>() / n as f64).cbrt(),
-        (None, Some(n)) => (fluid_volume(&scene.fluid) / n as f64).cbrt(),
+        (None, Some(n)) => (fluid_volume(&scene) / n as f64).cbrt(),
         (None, None) => unreachable!("validated"),
     };
     let mut dmax = d.max;
@@ -287,6 +310,22 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
         None => None,
     };
     let above = |x: [f64; 3]| terrain.as_ref().map(|dem| (x[1] - dem.height(x[0], x[2])) * dem.normal_y(x[0], x[2]));
+    // Release areas: their outlines, and the velocity and phi of their snow.
+    let mut releases = Vec::with_capacity(scene.release.len());
+    for (i, r) in scene.release.iter().enumerate() {
+        let rings = r.outline().map_err(|e| Error::input(format!("release[{i}].{e}")))?;
+        let phi = if scene.mixture.is_some() { r.phi.unwrap_or(1.0) } else { 1.0 };
+        releases.push((rings, r.thickness, r.velocity, phi));
+    }
+    // The release a lattice point belongs to: over its polygon, and from the dx/2 every
+    // fluid keeps off a wall up to the thickness beyond it (normal distances), so a column
+    // holds thickness / (dx n_y) particles on average: the slab's vertical extent.
+    let in_release = |x: [f64; 3]| -> Option<([f64; 3], f64)> {
+        let s = above(x)?;
+        releases.iter().find(|(rings, t, _, _)| {
+            s >= 0.5 * dx - 1e-9 * dx && s < t + 0.5 * dx - 1e-9 * dx && super::release::contains(rings, x[0], x[2])
+        }).map(|(_, _, v, phi)| (*v, *phi))
+    };
 
     // Fluid particles: lattice points inside any block and clear of every plane wall.
     let mut fluid_pos = Vec::new();
@@ -303,7 +342,8 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
             for i in 0..n_axis[0] as i64 {
                 let x = [lattice(0, i), lattice(1, j), lattice(2, k)];
                 let block = scene.fluid.iter().find(|b| (0..3).all(|a| x[a] >= b.min[a] && x[a] < block_max(b, a)));
-                if block.is_none() && !ambient {
+                let released = if block.is_none() { in_release(x) } else { None };
+                if block.is_none() && released.is_none() && !ambient {
                     continue;
                 }
                 // Keep fluid centres at least dx/2 above a plane, the clearance they have at
@@ -318,13 +358,17 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
                     continue;
                 }
                 fluid_pos.push(x);
-                match block {
-                    Some(b) => {
+                match (block, released) {
+                    (Some(b), _) => {
                         fluid_vel.push(b.velocity);
                         fluid_phi.push(block_phi(b));
                     }
+                    (None, Some((v, phi))) => {
+                        fluid_vel.push(v);
+                        fluid_phi.push(phi);
+                    }
                     // Ambient air: at rest, phi = 0.
-                    None => {
+                    (None, None) => {
                         fluid_vel.push([0.0; 3]);
                         fluid_phi.push(0.0);
                     }
@@ -334,7 +378,7 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
     }
     if fluid_pos.is_empty() {
         return Err(Error::input(format!(
-            "fluid: the blocks hold no particle at spacing {dx:.4} m; make them larger than the spacing or refine the resolution"
+            "fluid: the blocks and release areas hold no particle at spacing {dx:.4} m; make them larger than the spacing (a release thicker than it), place them inside the domain, or refine the resolution"
         )));
     }
 
@@ -498,9 +542,23 @@ fn up_and_floor(g: [f64; 3], dmin: &[f64; 3], dmax: &[f64; 3]) -> ([f64; 3], f64
     }
 }
 
-/// Total volume of the fluid blocks (overlaps counted twice; only used to pick dx).
-fn fluid_volume(blocks: &[FluidBlock]) -> f64 {
-    blocks.iter().map(|b| (0..3).map(|a| b.max[a] - b.min[a]).product::<f64>()).sum()
+/// Total volume of the fluid blocks and release areas (overlaps counted twice; only used
+/// to pick dx). A release holds its area on the slope times its thickness: the map area
+/// over the surface normal's y component, taken at the middle of its bounding box.
+fn fluid_volume(scene: &Scene) -> f64 {
+    let blocks: f64 = scene.fluid.iter().map(|b| (0..3).map(|a| b.max[a] - b.min[a]).product::<f64>()).sum();
+    let dem = scene.terrain.as_ref().and_then(|t| t.grid.as_ref());
+    let releases: f64 = scene
+        .release
+        .iter()
+        .filter_map(|r| {
+            let rings = r.outline().ok()?;
+            let (lo, hi) = super::release::bounds(&rings);
+            let ny = dem.map_or(1.0, |d| d.normal_y(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])));
+            Some(super::release::area(&rings) * r.thickness / ny)
+        })
+        .sum();
+    blocks + releases
 }
 
 /// Wall particles on a lattice aligned with a plane: `layers` layers at depths

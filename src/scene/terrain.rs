@@ -9,6 +9,14 @@
 
 use sha2::{Digest, Sha256};
 
+/// The first bytes of every PNG file.
+pub const PNG_SIGNATURE: &[u8] = b"\x89PNG\r\n\x1a\n";
+
+/// The SHA-256 of `bytes` as lowercase hex (what a scene records of the files it reads).
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
 /// A height grid: `z[row * ncols + col]`, row 0 the northernmost.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Dem {
@@ -90,8 +98,53 @@ impl Dem {
         if heights.len() != ncols * nrows {
             return Err(format!("{} heights for {nrows} rows x {ncols} columns = {}", heights.len(), ncols * nrows));
         }
-        let sha256 = Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect();
+        let sha256 = sha256_hex(bytes);
         Ok(Dem { ncols, nrows, cellsize, xllcorner, yllcorner, heights, sha256 })
+    }
+
+    /// Reads a grayscale PNG height map (8 or 16 bits, optionally with alpha): pixel
+    /// (row, col) is the cell centre, row 0 the northernmost (the image's top); grey level
+    /// g of a b-bit image is the elevation lo + (hi - lo) g / (2^b - 1). A transparent
+    /// pixel is a hole and refused, as NODATA is in a grid. `origin` is the easting and
+    /// northing of the image's south-west corner.
+    pub fn parse_png(bytes: &[u8], cellsize: f64, [lo, hi]: [f64; 2], origin: [f64; 2]) -> Result<Dem, String> {
+        let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+        // 16-bit samples kept as they are (big-endian), palettes refused below.
+        decoder.set_transformations(png::Transformations::IDENTITY);
+        let mut reader = decoder.read_info().map_err(|e| format!("not a readable PNG: {e}"))?;
+        let (color, depth) = reader.output_color_type();
+        let channels = match color {
+            png::ColorType::Grayscale => 1,
+            png::ColorType::GrayscaleAlpha => 2,
+            other => return Err(format!("a {other:?} PNG; a height map is grayscale (8 or 16 bits): convert it, e.g. `gdal_translate -ot UInt16` or an image editor's grayscale mode")),
+        };
+        let bits = match depth {
+            png::BitDepth::Eight => 8,
+            png::BitDepth::Sixteen => 16,
+            other => return Err(format!("a {other:?}-bit PNG; a height map has 8 or 16 bits per sample")),
+        };
+        let size = reader.output_buffer_size().ok_or("the PNG is too large to decode")?;
+        let mut buf = vec![0u8; size];
+        let info = reader.next_frame(&mut buf).map_err(|e| format!("the PNG's pixels cannot be decoded: {e}"))?;
+        let (ncols, nrows) = (info.width as usize, info.height as usize);
+        if ncols < 2 || nrows < 2 {
+            return Err(format!("a {ncols} x {nrows} image; a height map needs at least 2 x 2 pixels"));
+        }
+        let full = ((1u32 << bits) - 1) as f64;
+        let sample = |row: &[u8], k: usize| -> u32 {
+            if bits == 16 { u16::from_be_bytes([row[2 * k], row[2 * k + 1]]) as u32 } else { row[k] as u32 }
+        };
+        let mut heights = Vec::with_capacity(ncols * nrows);
+        for r in 0..nrows {
+            let row = &buf[r * info.line_size..(r + 1) * info.line_size];
+            for c in 0..ncols {
+                if channels == 2 && sample(row, 2 * c + 1) == 0 {
+                    return Err(format!("pixel at row {r}, column {c} is transparent; fill the height map (a hole would let the flow through)"));
+                }
+                heights.push(lo + (hi - lo) * sample(row, channels * c) as f64 / full);
+            }
+        }
+        Ok(Dem { ncols, nrows, cellsize, xllcorner: origin[0], yllcorner: origin[1], heights, sha256: sha256_hex(bytes) })
     }
 
     /// Extent of the grid on the scene's x and z axes [m].
@@ -157,6 +210,57 @@ mod tests {
         }
         let ny = 1.0 / (1.0f64 + 0.25 + 0.0625).sqrt();
         assert!((d.normal_y(0.8, 0.6) - ny).abs() < 1e-12);
+    }
+
+    /// Encodes heights as a 16-bit grayscale PNG (with an alpha channel when `alpha`).
+    fn png16(w: u32, h: u32, grey: impl Fn(u32, u32) -> u16, alpha: Option<(u32, u32)>) -> Vec<u8> {
+        let mut out = Vec::new();
+        let mut enc = png::Encoder::new(&mut out, w, h);
+        enc.set_color(if alpha.is_some() { png::ColorType::GrayscaleAlpha } else { png::ColorType::Grayscale });
+        enc.set_depth(png::BitDepth::Sixteen);
+        let mut wr = enc.write_header().unwrap();
+        let mut data = Vec::new();
+        for r in 0..h {
+            for c in 0..w {
+                data.extend_from_slice(&grey(r, c).to_be_bytes());
+                if let Some(hole) = alpha {
+                    data.extend_from_slice(&(if hole == (r, c) { 0u16 } else { 65535 }).to_be_bytes());
+                }
+            }
+        }
+        wr.write_image_data(&data).unwrap();
+        drop(wr);
+        out
+    }
+
+    #[test]
+    fn a_16_bit_png_height_map_is_read_row_by_row_from_the_north() {
+        // Grey rises eastwards by 1000 per pixel and southwards by 10: elevations
+        // lo + (hi - lo) g / 65535 with [lo, hi] = [100, 165.535] are 100 + g / 1000 m.
+        let bytes = png16(4, 3, |r, c| (1000 * c + 10 * r) as u16, None);
+        let d = Dem::parse_png(&bytes, 2.0, [100.0, 165.535], [7000.0, 3000.0]).unwrap();
+        assert_eq!((d.ncols, d.nrows, d.cellsize, d.xllcorner, d.yllcorner), (4, 3, 2.0, 7000.0, 3000.0));
+        for r in 0..3 {
+            for c in 0..4 {
+                let want = 100.0 + (1000 * c + 10 * r) as f64 / 1000.0;
+                assert!((d.heights[r * 4 + c] - want).abs() < 1e-9, "row {r} col {c}: {} vs {want}", d.heights[r * 4 + c]);
+            }
+        }
+        // Pixel centres: the first at (1, 1) m from the north-west corner.
+        assert!((d.height(1.0, 1.0) - 100.0).abs() < 1e-9);
+        let e = Dem::parse_png(&png16(3, 3, |_, _| 5, Some((1, 2))), 1.0, [0.0, 1.0], [0.0, 0.0]).unwrap_err();
+        assert!(e.contains("row 1, column 2 is transparent"), "{e}");
+        let mut rgb = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut rgb, 2, 2);
+            enc.set_color(png::ColorType::Rgb);
+            enc.set_depth(png::BitDepth::Eight);
+            enc.write_header().unwrap().write_image_data(&[0; 12]).unwrap();
+        }
+        let e = Dem::parse_png(&rgb, 1.0, [0.0, 1.0], [0.0, 0.0]).unwrap_err();
+        assert!(e.contains("grayscale"), "{e}");
+        let e = Dem::parse_png(&bytes[..40], 1.0, [0.0, 1.0], [0.0, 0.0]).unwrap_err();
+        assert!(e.contains("PNG"), "{e}");
     }
 
     #[test]

@@ -76,8 +76,30 @@ pub(super) fn validate(s: &Scene) -> Check {
         return Err(format!("fluid[{i}].phi: a volume fraction needs a [mixture] section (snow and air properties); add one or remove phi"));
     }
 
-    if s.fluid.is_empty() {
-        return Err("fluid: at least one [[fluid]] block is needed".into());
+    if s.fluid.is_empty() && s.release.is_empty() {
+        return Err("fluid: at least one [[fluid]] block (or [[release]] area on a terrain) is needed".into());
+    }
+    for (i, r) in s.release.iter().enumerate() {
+        let key = format!("release[{i}]");
+        if s.terrain.is_none() {
+            return Err(format!("{key}: a release area lies on the terrain; add a [terrain] section (or use a [[fluid]] block)"));
+        }
+        match (&r.polygon, &r.file) {
+            (Some(_), Some(_)) => return Err(format!("{key}: give `polygon` or `file`, not both")),
+            (None, None) => return Err(format!("{key}: give the outline as `polygon` = [[x, z], ...] (scene metres) or `file` (GeoJSON)")),
+            (Some(p), None) => {
+                super::release::check_ring(p, &format!("{key}.polygon"))?;
+            }
+            (None, Some(_)) => {}
+        }
+        range(&format!("{key}.thickness"), r.thickness, 0.0, 1.0e4, true, "release thickness in m, normal to the terrain")?;
+        vec3(&format!("{key}.velocity"), r.velocity)?;
+        if let Some(phi) = r.phi {
+            if s.mixture.is_none() {
+                return Err(format!("{key}.phi: a volume fraction needs a [mixture] section (snow and air properties); add one or remove phi"));
+            }
+            range(&format!("{key}.phi"), phi, 0.0, 1.0, false, "snow volume fraction: 0 is air, 1 is snow")?;
+        }
     }
     for (i, b) in s.fluid.iter().enumerate() {
         vec3(&format!("fluid[{i}].min"), b.min)?;
@@ -102,6 +124,22 @@ pub(super) fn validate(s: &Scene) -> Check {
         }
     }
 
+    if let Some(t) = &s.terrain {
+        if let Some(c) = t.cellsize {
+            range("terrain.cellsize", c, 0.0, 1.0e5, true, "a PNG height map's pixel size in m")?;
+        }
+        if let Some([lo, hi]) = t.elevation {
+            finite("terrain.elevation[0]", lo)?;
+            finite("terrain.elevation[1]", hi)?;
+            if hi <= lo || lo.abs() > 1.0e5 || hi.abs() > 1.0e5 {
+                return Err(format!("terrain.elevation = [{lo}, {hi}]: give [black, white] heights in m within 100 km, white above black"));
+            }
+        }
+        if let Some(o) = t.origin {
+            finite("terrain.origin[0]", o[0])?;
+            finite("terrain.origin[1]", o[1])?;
+        }
+    }
     range("walls.friction", s.walls.friction, 0.0, 10.0, false, "Coulomb coefficient tan(delta) of the bed; 0 is frictionless, snow on snow 0.15-0.6")?;
     if s.walls.friction > 0.0 && s.walls.slip != Slip::FreeSlip {
         return Err("walls.friction: a Coulomb bed is the walls' whole tangential stress; set walls.slip = \"free-slip\" (no-slip would hold the fluid at the wall whatever the friction)".into());
@@ -146,6 +184,9 @@ pub(super) fn validate(s: &Scene) -> Check {
         }
         if !s.walls.plane.is_empty() {
             return Err("walls.plane: the thesis formulation only knows its box; remove [[walls.plane]] or use formulation = \"powder\"".into());
+        }
+        if s.terrain.is_some() {
+            return Err("terrain: the thesis formulation only knows its box; remove [terrain] or use formulation = \"powder\"".into());
         }
         if s.walls.friction > 0.0 {
             return Err("walls.friction: the thesis formulation's walls stop particles and have no friction law; remove walls.friction or use formulation = \"powder\"".into());
