@@ -198,13 +198,38 @@ static STAGES: [AtomicUsize; 5] = [const { AtomicUsize::new(0) }; 5];
 /// Scenes up to this many particles are resolved and stepped.
 const STEP_LIMIT: u64 = 6000;
 
-/// Parser, validator, resolver and three solver steps. `Err` is the rejection's message.
+/// A directory holding the bundled scenes' terrains and release outlines, where each case
+/// is written as a scene file and loaded the way `powder simulate` loads it (so the
+/// terrain, release and reference rules are fuzzed too).
+fn scene_dir() -> &'static Path {
+    static DIR: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/terrain");
+        std::fs::create_dir(dir.path().join("terrain")).unwrap();
+        for e in std::fs::read_dir(src).unwrap() {
+            let e = e.unwrap();
+            std::fs::copy(e.path(), dir.path().join("terrain").join(e.file_name())).unwrap();
+        }
+        dir
+    })
+    .path()
+}
+
+/// Parser, validator, terrain and release files, resolver and three solver steps. `Err`
+/// is the rejection's message, with the case's file named `fuzz.toml`.
 fn pipeline(text: &str, stages: Option<&[AtomicUsize; 5]>) -> Result<(), String> {
+    static CASE: AtomicUsize = AtomicUsize::new(0);
     let stage = |i: usize| stages.map(|s| s[i].fetch_add(1, Relaxed));
-    let s = scene::parse(text, "fuzz.toml").map_err(|e| {
+    let dir = scene_dir();
+    let path = dir.join(format!("case{}.toml", CASE.fetch_add(1, Relaxed)));
+    std::fs::write(&path, text).unwrap();
+    let loaded = scene::load(&path);
+    std::fs::remove_file(&path).unwrap();
+    let s = loaded.map_err(|e| {
         stage(0);
-        e.to_string()
-    })?;
+        e.to_string().replace(&path.display().to_string(), "fuzz.toml")
+    })?.scene;
     let ov = Overrides::default();
     // As `powder simulate` reports them: the resolver's messages after the file name.
     let in_file = |e: powder::Error| format!("fuzz.toml: {e}");
