@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
-use crate::record::{ATTACHMENT_RESOLVED_SCENE, LogReader, METADATA_OUTCOME, METADATA_RUN};
+use crate::record::{LogReader, METADATA_OUTCOME, METADATA_RUN};
 use crate::{Error, Result};
 
 /// The diagnostics of one log, column by column.
@@ -75,9 +75,7 @@ impl LogCurves {
                 col.push(row.get(name).and_then(Value::as_f64).unwrap_or(f64::NAN));
             }
         }
-        let resolved = reader
-            .attachment(ATTACHMENT_RESOLVED_SCENE)
-            .and_then(|b| serde_json::from_slice::<Value>(&b).ok());
+        let resolved = reader.resolved_scene();
         Ok(LogCurves {
             path: path.to_path_buf(),
             run: reader.metadata(METADATA_RUN).unwrap_or_default(),

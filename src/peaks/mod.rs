@@ -17,7 +17,7 @@
 pub mod raster;
 pub mod runout;
 
-use crate::record::{ATTACHMENT_RESOLVED_SCENE, LogMessage, LogReader, Topics};
+use crate::record::{LogMessage, LogReader, Topics};
 use crate::{Error, Result};
 use raster::Raster;
 use std::ops::ControlFlow;
@@ -63,9 +63,8 @@ pub fn compute(log: &LogReader) -> Result<(Peaks, Option<Peaks>)> {
     let dem = log.terrain()?.ok_or_else(|| {
         Error::input(format!("{shown}: the run has no terrain; peak maps are made on a terrain's grid ([terrain] in the scene)"))
     })?;
-    let resolved: serde_json::Value = log
-        .attachment(ATTACHMENT_RESOLVED_SCENE)
-        .and_then(|b| serde_json::from_slice(&b).ok())
+    let resolved = log
+        .resolved_scene()
         .ok_or_else(|| Error::input(format!("{shown}: the log has no resolved scene")))?;
     let params = &resolved["params"];
     let dx = params["dx"].as_f64().filter(|d| *d > 0.0).ok_or_else(|| Error::input(format!("{shown}: the resolved scene has no spacing")))?;

@@ -622,12 +622,16 @@ impl LogReader {
         self.time_ns = time;
     }
 
-    /// The file this reader reads.
+    /// The resolved scene the run used (the `resolved_scene.json` attachment), parsed;
+    /// `None` when the log has none or it is not JSON (a damaged or foreign log).
+    pub fn resolved_scene(&self) -> Option<serde_json::Value> {
+        self.attachment(super::ATTACHMENT_RESOLVED_SCENE).and_then(|b| serde_json::from_slice(&b).ok())
+    }
+
     /// The terrain grid of a run on a DEM, from the attachment of the file its resolved
     /// scene names (`None` for a scene without terrain).
     pub fn terrain(&self) -> Result<Option<crate::scene::terrain::Dem>> {
-        let resolved: Option<serde_json::Value> =
-            self.attachment(super::ATTACHMENT_RESOLVED_SCENE).and_then(|b| serde_json::from_slice(&b).ok());
+        let resolved = self.resolved_scene();
         let Some(mut section) = resolved.as_ref().map(|r| r["scene"]["terrain"].clone()).filter(|t| !t.is_null()) else {
             return Ok(None);
         };
@@ -660,6 +664,7 @@ impl LogReader {
         self.damaged.borrow().iter().map(|(o, why)| format!("the chunk at byte {o} ({why})")).collect()
     }
 
+    /// The file this reader reads.
     pub fn path(&self) -> &Path {
         &self.path
     }

@@ -24,7 +24,7 @@ use glam::Vec3;
 
 use crate::check::plot::Canvas;
 use crate::check::report::fmt_g;
-use crate::record::{ATTACHMENT_RESOLVED_SCENE, LogReader, METADATA_RUN, ParticleFrame};
+use crate::record::{LogReader, METADATA_RUN, ParticleFrame};
 use crate::solver::gpu::GpuContext;
 use crate::{Error, Result};
 use camera::{Bounds, Camera, View};
@@ -597,8 +597,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         }
     };
 
-    let resolved: Option<serde_json::Value> =
-        log.attachment(ATTACHMENT_RESOLVED_SCENE).and_then(|b| serde_json::from_slice(&b).ok());
+    let resolved = log.resolved_scene();
     let dx = spacing(&log, resolved.as_ref(), &first);
     let boundary = if a.no_boundary {
         None

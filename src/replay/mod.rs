@@ -11,7 +11,7 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use crate::record::{ATTACHMENT_RESOLVED_SCENE, LogMessage, LogReader, METADATA_RUN, Topics};
+use crate::record::{LogMessage, LogReader, METADATA_RUN, Topics};
 use crate::render::Field;
 use crate::render::colormap::Range;
 use crate::{Error, Result};
@@ -81,8 +81,7 @@ pub struct RunFacts {
 
 impl RunFacts {
     pub fn of(log: &LogReader) -> RunFacts {
-        let resolved: Option<serde_json::Value> =
-            log.attachment(ATTACHMENT_RESOLVED_SCENE).and_then(|b| serde_json::from_slice(&b).ok());
+        let resolved = log.resolved_scene();
         let params = resolved.as_ref().map(|r| &r["params"]);
         let dx = params.and_then(|p| p["dx"].as_f64()).or_else(|| {
             log.metadata(METADATA_RUN)?.get("particle_spacing")?.parse::<f64>().ok()
