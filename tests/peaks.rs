@@ -58,3 +58,37 @@ fn a_translating_layer_has_its_known_peaks_in_every_cell() {
         assert!(err.contains(why), "{err}");
     }
 }
+
+/// A mixture's core and cloud get their own maps: two layers translating together over
+/// flat terrain (tests/data/moving_layers_mixture.toml), the core 2 cm thick, the cloud's
+/// top 4 cm above the ground (a cloud's flow height is its top's height above the
+/// terrain), both at 0.5 m/s, pressures rho v^2 with each layer's density. Tolerances as
+/// for the single layer, the cloud's pressure 5 % too (its light particles ring at the
+/// same ~1 % compression).
+#[test]
+fn a_mixture_has_core_and_cloud_maps_with_their_own_peaks() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for f in ["moving_layers_mixture.toml", "flat_10x5.asc"] {
+        std::fs::copy(repo().join("tests/data").join(f), d.join(f)).unwrap();
+    }
+    let o = powder(d, &["simulate", "moving_layers_mixture.toml", "-o", "mix.mcap", "--backend", "cpu", "-q"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = powder(d, &["peaks", "mix.mcap"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cloud_rho = 0.05 * 300.0 + 0.95 * 1.2;
+    for (layer, key, want, tol) in [
+        ("core", "pft", 0.02, 0.02),
+        ("core", "pfv", 0.5, 0.02),
+        ("core", "ppr", 300.0 * 0.25, 0.05),
+        ("cloud", "pft", 0.04, 0.02),
+        ("cloud", "pfv", 0.5, 0.02),
+        ("cloud", "ppr", cloud_rho * 0.25, 0.05),
+    ] {
+        let r = Dem::parse_asc(&std::fs::read(d.join(format!("mix_{layer}_{key}.asc"))).unwrap()).unwrap();
+        let worst = r.heights.iter().map(|v| (v / want - 1.0).abs()).fold(0.0, f64::max);
+        eprintln!("{layer} {key}: worst cell {:+.2} % from {want}", worst * 100.0);
+        assert!(worst < tol, "{layer} {key}: a cell {:.2} % from {want}", worst * 100.0);
+        assert!(d.join(format!("mix_{layer}_{key}.png")).exists());
+    }
+}
