@@ -38,10 +38,6 @@ impl Grid {
     }
 }
 
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
-}
-
 /// The smooth switch-on (1 - cos(pi s))/2, s = t/T clamped to [0, 1].
 pub fn ramp_factor(t: f64, ramp: f64) -> f64 {
     if ramp <= 0.0 || t >= ramp {
@@ -100,7 +96,7 @@ pub struct Params {
     pub slip: Slip,
     /// Coulomb friction coefficient of the bed (0: frictionless; see
     /// `solver::cpu::basal_friction`).
-    #[serde(skip_serializing_if = "is_zero")]
+    #[serde(skip_serializing_if = "crate::scene::is_zero")]
     pub friction: f64,
     /// Rest volume of every particle [m^3] (1 / lattice kernel sum).
     pub volume0: f64,

@@ -230,7 +230,9 @@ pub struct Walls {
     pub friction: f64,
 }
 
-fn is_zero(v: &f64) -> bool {
+/// For `skip_serializing_if`: a zero that is the default is left out of the resolved
+/// scene, so scenes without the key keep their JSON (and hash).
+pub(crate) fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
 

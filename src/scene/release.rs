@@ -14,7 +14,7 @@ pub type Rings = Vec<Vec<[f64; 2]>>;
 
 /// Whether (x, z) lies inside the rings (even-odd rule; points on an edge count as
 /// inside the ring whose lower-left side they are on, so adjacent polygons share none).
-pub fn contains(rings: &Rings, x: f64, z: f64) -> bool {
+pub fn contains(rings: &[Vec<[f64; 2]>], x: f64, z: f64) -> bool {
     let mut inside = false;
     for ring in rings {
         let n = ring.len();
@@ -44,7 +44,7 @@ pub fn area(rings: &Rings) -> f64 {
         .enumerate()
         .map(|(i, r)| {
             // Nesting depth: how many other rings contain this ring's first vertex.
-            let depth = rings.iter().enumerate().filter(|&(j, o)| j != i && contains(&vec![o.clone()], r[0][0], r[0][1])).count();
+            let depth = rings.iter().enumerate().filter(|&(j, o)| j != i && contains(std::slice::from_ref(o), r[0][0], r[0][1])).count();
             if depth % 2 == 0 { shoelace(r) } else { -shoelace(r) }
         })
         .sum()

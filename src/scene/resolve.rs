@@ -101,6 +101,7 @@ pub fn plan(scene: &Scene, ov: &Overrides) -> Result<Plan> {
 }
 
 fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
+    let steepest = steepest_normal(scene);
     let d = &scene.domain;
     let dx = lat.dx;
     let inside: u64 = lat.n_axis.iter().product();
@@ -128,7 +129,7 @@ fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
                     let len = h.min(lat.dmax[a]) - l.max(d.min[a]);
                     if len > 0.0 { ((len / dx).ceil() + 1.0).min(lat.n_axis[a] as f64) as u64 } else { 0 }
                 };
-                let depth = ((r.thickness / (dx * steepest_normal(scene))).ceil() as u64 + 1).min(lat.n_axis[1]);
+                let depth = ((r.thickness / (dx * steepest)).ceil() as u64 + 1).min(lat.n_axis[1]);
                 cols(0, (lo[0], hi[0])) * cols(2, (lo[1], hi[1])) * depth
             })
             .sum();
@@ -155,7 +156,7 @@ fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
     let terrain: u64 = match scene.terrain.as_ref().and_then(|t| t.grid.as_ref()) {
         Some(_) => {
             let columns: u64 = [0, 2].iter().map(|&a| if d.periodic[a] { lat.n_axis[a] } else { lat.n_axis[a] + 2 * layers }).product();
-            columns * ((layers as f64 / steepest_normal(scene)).ceil() as u64 + 1)
+            columns * ((layers as f64 / steepest).ceil() as u64 + 1)
         }
         None => 0,
     };
@@ -320,8 +321,8 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
     // The release a lattice point belongs to: over its polygon, and from the dx/2 every
     // fluid keeps off a wall up to the thickness beyond it (normal distances), so a column
     // holds thickness / (dx n_y) particles on average: the slab's vertical extent.
-    let in_release = |x: [f64; 3]| -> Option<([f64; 3], f64)> {
-        let s = above(x)?;
+    let in_release = |x: [f64; 3], s: Option<f64>| -> Option<([f64; 3], f64)> {
+        let s = s?;
         releases.iter().find(|(rings, t, _, _)| {
             s >= 0.5 * dx - 1e-9 * dx && s < t + 0.5 * dx - 1e-9 * dx && super::release::contains(rings, x[0], x[2])
         }).map(|(_, _, v, phi)| (*v, *phi))
@@ -342,7 +343,12 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
             for i in 0..n_axis[0] as i64 {
                 let x = [lattice(0, i), lattice(1, j), lattice(2, k)];
                 let block = scene.fluid.iter().find(|b| (0..3).all(|a| x[a] >= b.min[a] && x[a] < block_max(b, a)));
-                let released = if block.is_none() { in_release(x) } else { None };
+                if block.is_none() && !ambient && releases.is_empty() {
+                    continue;
+                }
+                // Normal distance above the terrain, once per point (release and clearance).
+                let s = above(x);
+                let released = if block.is_none() { in_release(x, s) } else { None };
                 if block.is_none() && released.is_none() && !ambient {
                     continue;
                 }
@@ -354,7 +360,7 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
                 if planes.iter().any(|pl| signed(x, pl) < 0.5 * dx - 1e-9 * dx) {
                     continue;
                 }
-                if above(x).is_some_and(|s| s < 0.5 * dx - 1e-9 * dx) {
+                if s.is_some_and(|s| s < 0.5 * dx - 1e-9 * dx) {
                     continue;
                 }
                 fluid_pos.push(x);

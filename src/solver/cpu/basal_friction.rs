@@ -24,6 +24,7 @@
 use super::forces::{FluidView, WallView, pressure_pair};
 use super::neighbors::{CHUNK, NeighborLists, Search};
 use crate::model::Params;
+use glam::DVec3;
 use rayon::prelude::*;
 
 /// Adds the bed friction to `acc` (which holds every other acceleration). `dt` is the step
@@ -50,7 +51,7 @@ pub fn basal_friction(
             let i = c * CHUNK + k;
             let xi = fluid.pos[i];
             let (vi, rho_i, p_i) = (fluid.volume[i], fluid.rho[i], fluid.p[i]);
-            let (mut push, mut normal) = ([0.0; 3], [0.0; 3]);
+            let (mut push, mut normal) = (DVec3::ZERO, DVec3::ZERO);
             for n in wl.range(k) {
                 let w = wl.j[n] as usize;
                 let r = wl.r[n];
@@ -59,39 +60,25 @@ pub fn basal_friction(
                 }
                 let d = search.separation(xi, wall.pos[w]);
                 let e = d.map(|x| x / r);
-                let f = pressure_pair(params, wl.dw[n], e, (vi, rho_i, p_i), (v0, wall.rho[w], wall.p[w]));
-                for a in 0..3 {
-                    push[a] += f[a];
-                    normal[a] -= wl.dw[n] * e[a];
-                }
+                push += DVec3::from(pressure_pair(params, wl.dw[n], e, (vi, rho_i, p_i), (v0, wall.rho[w], wall.p[w])));
+                normal -= wl.dw[n] * DVec3::from(e);
             }
-            let len = norm(normal);
+            let len = normal.length();
             if len <= 0.0 {
                 continue;
             }
-            let nrm = normal.map(|x| x / len);
+            let nrm = normal / len;
             let m = params.particle_mass(fluid.phi[i]);
-            let load = (dot(push, nrm) / m).max(0.0);
-            let v = fluid.vel[i];
-            let (vn, an) = (dot(v, nrm), dot(*ai, nrm));
+            let load = (push.dot(nrm) / m).max(0.0);
+            let (v, a) = (DVec3::from(fluid.vel[i]), DVec3::from(*ai));
             // Slip the step reaches without friction.
-            let u = [0, 1, 2].map(|a| (v[a] - vn * nrm[a]) + dt * (ai[a] - an * nrm[a]));
-            let slip = norm(u);
+            let u = (v - v.dot(nrm) * nrm) + dt * (a - a.dot(nrm) * nrm);
+            let slip = u.length();
             if slip <= 0.0 {
                 continue;
             }
             let mag = (params.friction * load).min(slip / dt);
-            for a in 0..3 {
-                ai[a] -= mag * u[a] / slip;
-            }
+            *ai = (a - mag * u / slip).to_array();
         }
     });
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
 }
