@@ -39,9 +39,7 @@ pub fn load(path: &Path) -> Result<SceneFile> {
     let mut scene = parse(text, &shown)?;
     let mut referenced = Vec::new();
     if let Some(t) = scene.terrain.as_mut() {
-        let file = reference::resolve_reference(path, "terrain.file", &t.file)?;
-        let grid_bytes = std::fs::read(&file)
-            .map_err(|e| Error::input(format!("{shown}: terrain.file = \"{}\": cannot read it: {e}", t.file)))?;
+        let grid_bytes = reference::read_reference(path, "terrain.file", &t.file)?;
         let dem = t.read_grid(&grid_bytes)
             .map_err(|e| Error::input(format!("{shown}: terrain.file = \"{}\": {e}", t.file)))?;
         t.sha256 = Some(dem.sha256.clone());
@@ -53,8 +51,7 @@ pub fn load(path: &Path) -> Result<SceneFile> {
     for (i, r) in scene.release.iter_mut().enumerate() {
         let Some(f) = r.file.clone() else { continue };
         let key = format!("release[{i}].file");
-        let file = reference::resolve_reference(path, &key, &f)?;
-        let bytes = std::fs::read(&file).map_err(|e| Error::input(format!("{shown}: {key} = \"{f}\": cannot read it: {e}")))?;
+        let bytes = reference::read_reference(path, &key, &f)?;
         // validate() has refused a release without a terrain.
         let Some(dem) = &dem else { continue };
         let rings = release::parse_geojson(&bytes, dem).map_err(|e| Error::input(format!("{shown}: {key} = \"{f}\": {e}")))?;

@@ -41,6 +41,12 @@ pub fn resolve_reference(scene_file: &Path, key: &str, value: &str) -> Result<Pa
     Ok(real)
 }
 
+/// The bytes of the file that `key = "value"` refers to: [`resolve_reference`], then read.
+pub fn read_reference(scene_file: &Path, key: &str, value: &str) -> Result<Vec<u8>> {
+    let file = resolve_reference(scene_file, key, value)?;
+    std::fs::read(&file).map_err(|e| Error::input(format!("{}: {key} = \"{value}\": cannot read it: {e}", scene_file.display())))
+}
+
 #[cfg(test)]
 mod tests {
     use super::resolve_reference;
