@@ -63,7 +63,7 @@ fn malformed_scenes_are_rejected_with_one_line() {
 fn thesis_formulation_needs_the_cpu_backend() {
     let dir = tempfile::tempdir().unwrap();
     let scene = repo().join("examples/thesis_fig501.toml");
-    let o = powder(dir.path(), &["simulate", scene.to_str().unwrap(), "-o", "t.mcap", "--formulation", "thesis", "--particles", "300"]);
+    let o = powder(dir.path(), &["simulate", scene.to_str().unwrap(), "-o", "t.mcap", "--formulation", "thesis", "--particles", "300", "--backend", "gpu"]);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
@@ -91,12 +91,56 @@ fn two_gpu_runs_give_identical_logs() {
     let mut bytes = Vec::new();
     for _ in 0..2 {
         let dir = tempfile::tempdir().unwrap();
-        let o = powder(dir.path(), &["simulate", scene, "-o", "run.mcap", "--until", "0.004", "--frame-every", "0.002", "--quiet"]);
+        let o = powder(
+            dir.path(),
+            &["simulate", scene, "-o", "run.mcap", "--until", "0.004", "--frame-every", "0.002", "--quiet", "--backend", "gpu"],
+        );
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         bytes.push(std::fs::read(dir.path().join("run.mcap")).unwrap());
     }
     assert!(bytes[0].len() > 1000);
     assert!(bytes[0] == bytes[1], "two runs differ ({} vs {} bytes)", bytes[0].len(), bytes[1].len());
+}
+
+/// `--backend auto` (the default) runs the CPU reference where the adapter is a software
+/// rasteriser (wgpu reports lavapipe as a CPU device: CI) and the GPU path on a GPU, says
+/// which in one line, and records it in `powder.run`; `--backend gpu` still runs the GPU
+/// path on any adapter and leaves `backend_choice` out.
+#[test]
+fn backend_auto_picks_by_adapter_and_says_so() {
+    let ctx = powder::device::GpuContext::new().expect("a GPU adapter (CI installs Mesa lavapipe)");
+    let software = ctx.adapter_info.device_type == wgpu::DeviceType::Cpu;
+    drop(ctx);
+    let scene = repo().join("examples/hydrostatic.toml");
+    let scene = scene.to_str().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    // As on a server or in a container: no XDG_RUNTIME_DIR, where Mesa's device-select layer
+    // used to print an "error:" line per adapter enumeration.
+    let o = Command::new(env!("CARGO_BIN_EXE_powder"))
+        .args(["simulate", scene, "-o", "auto.mcap", "--until", "0.002", "--particles", "2000"])
+        .current_dir(dir.path())
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("NODEVICE_SELECT")
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let notes: Vec<&str> = err.lines().filter(|l| l.starts_with("powder: --backend auto: ")).collect();
+    assert_eq!(notes.len(), 1, "one line says which backend auto chose:\n{err}");
+    assert!(!err.contains("error:"), "no stray error lines on a normal run:\n{err}");
+    let run = LogReader::open(&dir.path().join("auto.mcap")).unwrap().metadata("powder.run").unwrap();
+    let (want, why) = if software { ("cpu", "software rasteriser") } else { ("gpu", "GPU adapter") };
+    assert_eq!(run["backend"], want, "{err}");
+    assert!(notes[0].contains(why), "{}", notes[0]);
+    let choice = run.get("backend_choice").expect("powder.run names auto's choice");
+    assert!(choice.starts_with("auto: ") && choice.contains(why), "{choice}");
+
+    let o = powder(dir.path(), &["simulate", scene, "-o", "gpu.mcap", "--until", "0.002", "--particles", "2000", "--backend", "gpu"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("--backend auto"), "{}", stderr(&o));
+    let run = LogReader::open(&dir.path().join("gpu.mcap")).unwrap().metadata("powder.run").unwrap();
+    assert_eq!(run["backend"], "gpu");
+    assert!(run.get("backend_choice").is_none(), "an explicit --backend is not recorded as a choice");
 }
 
 /// A run that trips the guard stops with exit 1 and a message naming step, particle and

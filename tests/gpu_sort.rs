@@ -5,7 +5,7 @@
 //! valid sort) and be identical run to run. These tests need a GPU adapter: with none they
 //! FAIL (CI installs lavapipe; run with `WGPU_BACKEND=vulkan`).
 
-use powder::solver::gpu::context::GpuContext;
+use powder::device::GpuContext;
 use powder::solver::gpu::sort::RadixSorter;
 
 fn ctx() -> GpuContext {

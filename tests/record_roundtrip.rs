@@ -9,7 +9,7 @@ use powder::Error;
 use powder::record::{
     self, DIAGNOSTICS_SCHEMA_JSON, LogMessage, LogReader, LogWriter, PARTICLE_LAYOUT_JSON, ParticleFrame, Topics, time_to_ns,
 };
-use powder::solver::Diagnostics;
+use powder::record::Diagnostics;
 use serde_json::Value;
 
 const SCENE_TOML: &str = "# test scene\n[domain]\nsize = [1.0, 1.0, 1.0]\n";
@@ -328,7 +328,7 @@ fn diagnostics_messages_match_the_schema() {
         fields.iter().map(|s| s.as_str()).collect::<Vec<_>>()
     );
     let mut mixture = diag(1, 1e-3);
-    let mix_cols = powder::solver::diagnostics::MIXTURE_COLUMNS;
+    let mix_cols = powder::record::diagnostics::MIXTURE_COLUMNS;
     mixture.snow_mass = Some(1.0);
     mixture.air_mass = Some(0.5);
     mixture.mixing_volume = Some(0.1);

@@ -7,7 +7,8 @@ mod common;
 use common::*;
 use powder::record::LogReader;
 use powder::scene::{self, resolve::Overrides};
-use powder::solver::{Backend, cpu::CpuSolver, gpu::GpuContext, gpu::GpuSolver};
+use powder::device::GpuContext;
+use powder::solver::{Backend, cpu::CpuSolver, gpu::GpuSolver};
 use std::path::Path;
 use std::process::{Command, Output};
 

@@ -171,7 +171,7 @@ fn a_16_bit_png_height_map_is_the_same_terrain_as_the_grid() {
         log.attach_referenced(name, bytes).unwrap();
     }
     let mut cpu = powder::solver::cpu::CpuSolver::new(&res);
-    powder::solver::driver::run(&mut cpu, &res, log, &powder::solver::driver::NoProgress, &std::sync::atomic::AtomicBool::new(false)).unwrap();
+    powder::simulate::driver::run(&mut cpu, &res, log, &powder::simulate::driver::NoProgress, &std::sync::atomic::AtomicBool::new(false)).unwrap();
     let back = powder::record::LogReader::open(&path).unwrap().terrain().unwrap().unwrap();
     assert_eq!(back.heights, png_grid.heights);
 }

@@ -8,7 +8,8 @@ mod common;
 use common::*;
 use powder::record::{LogReader, LogWriter};
 use powder::scene::{Formulation, resolve::Overrides};
-use powder::solver::{Backend, driver, thesis::ThesisSolver};
+use powder::simulate::driver;
+use powder::solver::BackendKind;
 use std::collections::BTreeMap;
 use std::sync::atomic::AtomicBool;
 
@@ -16,10 +17,12 @@ fn run(name: &str, formulation: Formulation, dir: &std::path::Path) -> LogReader
     let text = std::fs::read_to_string(repo().join("examples").join(name)).unwrap();
     let ov = Overrides { particles: Some(512), until: Some(0.1), formulation: Some(formulation), ..Default::default() };
     let res = resolve(&text, &ov);
-    let mut b: Box<dyn Backend> = match formulation {
-        Formulation::Powder => backend(Which::Gpu, &res),
-        Formulation::Thesis => Box::new(ThesisSolver::new(&res)),
+    // The powder formulation on the GPU path, the thesis's on the CPU (its only backend).
+    let kind = match formulation {
+        Formulation::Powder => BackendKind::Gpu,
+        Formulation::Thesis => BackendKind::Cpu,
     };
+    let mut b = open(kind, &res);
     let path = dir.join(format!("{name}-{formulation:?}.mcap"));
     let log = LogWriter::create(&path, &BTreeMap::new(), name, text.as_bytes(), &res.to_json()).unwrap();
     driver::run(b.as_mut(), &res, log, &driver::NoProgress, &AtomicBool::new(false))

@@ -22,10 +22,12 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 
 use crate::record::{LogReader, LogWriter};
-use crate::scene::{self, Formulation, resolve::Overrides};
-use crate::solver::{Backend, cpu::CpuSolver, driver, gpu::GpuContext, gpu::GpuSolver, thesis::ThesisSolver};
+use crate::scene::{self, resolve::Overrides};
+use crate::simulate::driver;
+use crate::device::GpuContext;
+use crate::solver::BackendKind;
 use crate::{Error, Result};
-use study::{BackendChoice, Case, Metric, STUDIES, Size};
+use study::{Case, Metric, STUDIES, Size};
 
 /// Steps timed pass by pass after each run (the per-pass table).
 const PROFILE_STEPS: u32 = 8;
@@ -105,20 +107,13 @@ pub struct RunResult {
     pub pass_clock: String,
 }
 
-fn make_backend(case: &Case, res: &scene::Resolved) -> Result<Box<dyn Backend>> {
-    let thesis = res.params.formulation == Formulation::Thesis;
-    Ok(match (case.backend, thesis) {
-        (BackendChoice::Cpu, true) => Box::new(ThesisSolver::new(res)),
-        (BackendChoice::Cpu, false) => Box::new(CpuSolver::new(res)),
-        (BackendChoice::Gpu, true) => return Err(Error::Internal("bench: thesis formulation scheduled on the GPU".into())),
-        (BackendChoice::Gpu, false) => Box::new(GpuSolver::new(GpuContext::new()?, res)?),
-    })
-}
-
 /// Runs one case into `log_path` and scores it.
 fn run_case(case: &Case, log_path: &Path) -> Result<RunResult> {
-    let res = scene::resolve(&case.scene, &Overrides { until: Some(case.until), ..Default::default() })?;
-    let mut backend = make_backend(case, &res)?;
+    let ov = Overrides { until: Some(case.until), ..Default::default() };
+    let plan = scene::resolve::plan(&case.scene, &ov)?;
+    let selection = crate::solver::select(case.backend, &plan, case.scene.numerics.formulation)?;
+    let res = scene::resolve(&case.scene, &ov)?;
+    let mut backend = selection.open(&res)?;
     let info = backend.info();
     let text = format!("# powder bench case {}\n", case.label());
     let log = LogWriter::create(log_path, &BTreeMap::new(), "bench.toml", text.as_bytes(), &res.to_json())?;
@@ -195,16 +190,16 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         std::fs::create_dir_all(&a.output).map_err(|e| Error::Io(format!("cannot create {}: {e}", a.output.display())))?;
         return write_report(&results, &a.output);
     }
-    let backends: Vec<BackendChoice> = match a.backend {
-        Backends::Gpu => vec![BackendChoice::Gpu],
-        Backends::Cpu => vec![BackendChoice::Cpu],
-        Backends::Both => vec![BackendChoice::Gpu, BackendChoice::Cpu],
+    let backends: Vec<BackendKind> = match a.backend {
+        Backends::Gpu => vec![BackendKind::Gpu],
+        Backends::Cpu => vec![BackendKind::Cpu],
+        Backends::Both => vec![BackendKind::Gpu, BackendKind::Cpu],
     };
     let cases = study::study(&a.study, a.size, &backends).ok_or_else(|| {
         let names: Vec<&str> = STUDIES.iter().map(|s| s.0).collect();
         Error::input(format!("bench {}: no such study; pick one of {}", a.study, names.join(", ")))
     })?;
-    if backends.contains(&BackendChoice::Gpu) {
+    if backends.contains(&BackendKind::Gpu) {
         // No adapter: say so before any run rather than after the CPU ones.
         drop(GpuContext::new()?);
     }

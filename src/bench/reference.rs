@@ -5,7 +5,7 @@
 
 use crate::record::ParticleFrame;
 use crate::scene::Resolved;
-use crate::solver::Diagnostics;
+use crate::record::Diagnostics;
 
 /// Martin & Moyce (1952), Table 2 (n^2 = 2): T = t sqrt(2g/a) against Z = front / a.
 const MARTIN_MOYCE: &str = include_str!("../../tests/data/martin_moyce_1952_front.csv");

@@ -8,6 +8,7 @@
 //! so the resolution is the only thing a series changes.
 
 use crate::scene::{Formulation, KernelKind, Scene};
+use crate::solver::BackendKind;
 
 /// How big a study runs.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -41,23 +42,6 @@ impl Metric {
     }
 }
 
-/// Which backend runs a case.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum BackendChoice {
-    Gpu,
-    Cpu,
-}
-
-impl BackendChoice {
-    pub fn name(self) -> &'static str {
-        match self {
-            BackendChoice::Gpu => "gpu",
-            BackendChoice::Cpu => "cpu",
-        }
-    }
-}
-
 /// One run of a study.
 #[derive(Clone, Debug)]
 pub struct Case {
@@ -65,7 +49,7 @@ pub struct Case {
     /// Short name of the variant: `base` or the option changed.
     pub variant: String,
     pub scene: Scene,
-    pub backend: BackendChoice,
+    pub backend: BackendKind,
     /// Resolution as particles across the reference length (a column width, a depth).
     pub across: u32,
     /// Part of the resolution series (else an option variant).
@@ -114,13 +98,13 @@ fn resolutions(size: Size, smoke: &[u32], small: &[u32], full: &[u32]) -> Vec<u3
 }
 
 /// An option variant: name and the change it makes.
-type Variant = (&'static str, fn(&mut Scene), Option<BackendChoice>);
+type Variant = (&'static str, fn(&mut Scene), Option<BackendKind>);
 
 /// Series on each backend, then variants at the middle resolution. A variant with a
 /// backend of its own (the thesis formulation runs on the CPU only) runs only there.
 fn cases(
     study: &'static str,
-    backends: &[BackendChoice],
+    backends: &[BackendKind],
     series: &[u32],
     make: &dyn Fn(u32) -> Scene,
     variants: &[Variant],
@@ -156,7 +140,7 @@ fn cases(
     out
 }
 
-fn dam_break(size: Size, backends: &[BackendChoice]) -> Vec<Case> {
+fn dam_break(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     let base = parse(DAM_BREAK, "examples/dam_break.toml");
     let a = base.fluid[0].max[0] - base.fluid[0].min[0];
     let make = move |n: u32| {
@@ -173,7 +157,7 @@ fn dam_break(size: Size, backends: &[BackendChoice]) -> Vec<Case> {
         ("h-1.6dx", |s| s.numerics.smoothing_ratio = 1.6, None),
         ("cfl-0.125", |s| s.numerics.cfl = 0.125, None),
         ("laminar", |s| s.numerics.artificial_viscosity = 0.0, None),
-        ("thesis", |s| s.numerics.formulation = Formulation::Thesis, Some(BackendChoice::Cpu)),
+        ("thesis", |s| s.numerics.formulation = Formulation::Thesis, Some(BackendKind::Cpu)),
     ];
     // T = t sqrt(2 g / a): 1.2 (smoke), 2 (small), 3 (full).
     let t_of = |big_t: f64| big_t / (2.0 * 9.81 / a).sqrt();
@@ -185,7 +169,7 @@ fn dam_break(size: Size, backends: &[BackendChoice]) -> Vec<Case> {
     cases("dam-break", backends, &series, &make, &variants, until, &|_| Metric::DamBreakFront { a })
 }
 
-fn hydrostatic(size: Size, backends: &[BackendChoice]) -> Vec<Case> {
+fn hydrostatic(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     let base = parse(HYDROSTATIC, "examples/hydrostatic.toml");
     let depth = base.fluid[0].max[1] - base.fluid[0].min[1];
     let end_time = base.output.end_time;
@@ -249,7 +233,7 @@ fn diffusion_scene(n: u32, kappa: f64, end: f64) -> Scene {
     parse(&diffusion_text(n, kappa, end), "bench diffusion scene")
 }
 
-fn diffusion(size: Size, backends: &[BackendChoice]) -> Vec<Case> {
+fn diffusion(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     let (kappa, end) = (4e-4, 1.0);
     let make = move |n: u32| diffusion_scene(n, kappa, end);
     let variants: Vec<Variant> = vec![(
@@ -268,7 +252,7 @@ fn diffusion(size: Size, backends: &[BackendChoice]) -> Vec<Case> {
 }
 
 /// The cases of a study, or `None` for an unknown name.
-pub fn study(name: &str, size: Size, backends: &[BackendChoice]) -> Option<Vec<Case>> {
+pub fn study(name: &str, size: Size, backends: &[BackendKind]) -> Option<Vec<Case>> {
     Some(match name {
         "validation" => [dam_break(size, backends), hydrostatic(size, backends), diffusion(size, backends)].concat(),
         "dam-break" => dam_break(size, backends),

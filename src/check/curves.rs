@@ -48,7 +48,7 @@ impl LogCurves {
             })
             .collect::<Result<_>>()?;
         // Column order: the diagnostics schema's order, then anything else by name.
-        let mut names: Vec<String> = crate::inspect::diagnostics_columns();
+        let mut names: Vec<String> = crate::record::diagnostics::columns();
         for k in rows[0].keys() {
             if !names.contains(k) {
                 names.push(k.clone());

@@ -1,12 +1,8 @@
 //! The command-line interface (DESIGN.md section 3). Every failure becomes one line on
 //! stderr and the documented exit status; nothing here panics on bad input.
 
-mod progress;
-mod simulate;
-
 use crate::Result;
-use clap::{Parser, Subcommand, ValueEnum};
-use std::path::PathBuf;
+use clap::{Parser, Subcommand};
 
 /// SPH simulation of snow avalanches on the GPU, recorded as reproducible MCAP logs.
 #[derive(Parser, Debug)]
@@ -21,9 +17,9 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Run a scene and record it as an MCAP log.
-    Simulate(SimulateArgs),
+    Simulate(crate::simulate::SimulateArgs),
     /// Summarise a log: channels, run facts, final and extreme diagnostics, drift.
-    Inspect(InspectArgs),
+    Inspect(crate::inspect::InspectArgs),
     /// Compare a log's diagnostic curves with a golden file: exit 0 inside every band, 1 not.
     Check(crate::check::CheckArgs),
     /// Write a golden file (reference curves with tolerance bands) from a log.
@@ -39,78 +35,6 @@ pub enum Command {
     Bench(crate::bench::BenchArgs),
 }
 
-#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BackendKind {
-    /// wgpu compute shaders (f32); any Vulkan/Metal/DX12 adapter, or Mesa lavapipe.
-    Gpu,
-    /// The CPU reference solver (f64, rayon).
-    Cpu,
-}
-
-#[derive(clap::Args, Debug)]
-pub struct SimulateArgs {
-    /// Scene file (TOML), e.g. examples/dam_break.toml.
-    pub scene: PathBuf,
-    /// Output log (MCAP).
-    #[arg(short, long)]
-    pub output: PathBuf,
-    /// Simulated time to run [s] (overrides output.end_time).
-    #[arg(long, value_name = "SECONDS")]
-    pub until: Option<f64>,
-    /// Rescale the resolution to about N fluid particles.
-    #[arg(long, value_name = "N")]
-    pub particles: Option<u64>,
-    /// Solver backend.
-    #[arg(long, value_enum, default_value = "gpu")]
-    pub backend: BackendKind,
-    /// Interval between particle frames [s] (overrides output.frame_every).
-    #[arg(long, value_name = "SECONDS")]
-    pub frame_every: Option<f64>,
-    /// Discretisation (overrides numerics.formulation): this project's, or the seed
-    /// thesis's algorithm for comparison (CPU only).
-    #[arg(long, value_enum)]
-    pub formulation: Option<crate::scene::Formulation>,
-    /// After the run, take N more steps timing every pass (GPU timestamp queries, or the
-    /// wall clock on the CPU) and print each pass's cost per step. The log is not changed.
-    #[arg(long, value_name = "N")]
-    pub profile: Option<u32>,
-    /// Also stream the run live to a Rerun viewer over gRPC while writing the log (default
-    /// URL rerun+http://127.0.0.1:9876/proxy; start the viewer first with `rerun`).
-    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = crate::replay::viewer::DEFAULT_URL)]
-    pub rerun: Option<String>,
-    /// Also write every particle frame as a protobuf foxglove.PointCloud on
-    /// /foxglove/particles, so Foxglove and Rerun's MCAP import open the log without powder.
-    #[arg(long)]
-    pub foxglove: bool,
-    /// Overwrite the output log if it exists (without this an existing file is refused).
-    #[arg(long)]
-    pub force: bool,
-    /// No progress bar, no summary line.
-    #[arg(long, short)]
-    pub quiet: bool,
-}
-
-#[derive(clap::Args, Debug)]
-pub struct InspectArgs {
-    /// Log file (MCAP) written by `powder simulate`.
-    pub log: PathBuf,
-    /// Print one JSON object instead of text.
-    #[arg(long)]
-    pub json: bool,
-    /// Also write every diagnostics sample as CSV to FILE.
-    #[arg(long, value_name = "FILE")]
-    pub csv: Option<PathBuf>,
-    /// Export the particle frame nearest to this time [s] (with --out).
-    #[arg(long, value_name = "T", requires = "out", allow_hyphen_values = true)]
-    pub frame: Option<f64>,
-    /// File for --frame: .csv, .ply, .vtp (ParaView PolyData) or .vtu (UnstructuredGrid).
-    #[arg(long, value_name = "FILE", requires = "frame")]
-    pub out: Option<PathBuf>,
-    /// Overwrite the --csv and --out files if it exists (without this an existing file is refused).
-    #[arg(long)]
-    pub force: bool,
-}
-
 /// Parses the command line and runs it; returns the process exit status.
 pub fn main() -> i32 {
     // A file size limit (`ulimit -f`) then makes writes fail with EFBIG, which is reported
@@ -119,6 +43,7 @@ pub fn main() -> i32 {
     unsafe {
         libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
+    quiet_vulkan_device_select();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -136,9 +61,28 @@ pub fn main() -> i32 {
     }
 }
 
+/// Mesa's implicit Vulkan layer `VK_LAYER_MESA_device_select` connects to a Wayland display
+/// while the adapters are enumerated, and without a usable `XDG_RUNTIME_DIR` (a server, a
+/// container, CI) libwayland prints "error: XDG_RUNTIME_DIR is invalid or not set" for each
+/// enumeration, on a run that is fine. Where there is no such directory there is no Wayland
+/// session for the layer to consult either, so powder turns it off (`NODEVICE_SELECT=1`,
+/// the layer's own switch) unless the user set that variable. The adapter is still chosen
+/// by powder (`WGPU_ADAPTER_NAME`, power preference), not by the layer's ordering.
+fn quiet_vulkan_device_select() {
+    let runtime_dir = std::env::var_os("XDG_RUNTIME_DIR").map(std::path::PathBuf::from);
+    if runtime_dir.is_some_and(|d| d.is_dir()) || std::env::var_os("NODEVICE_SELECT").is_some() {
+        return;
+    }
+    // SAFETY: called from `main` before any thread is started, so no other thread reads
+    // the environment while it changes.
+    unsafe {
+        std::env::set_var("NODEVICE_SELECT", "1");
+    }
+}
+
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Simulate(a) => simulate::run(&a),
+        Command::Simulate(a) => crate::simulate::run(&a),
         Command::Inspect(a) => {
             crate::inspect::run(&a.log, a.json, a.csv.as_deref(), a.frame.zip(a.out.as_deref()), a.force)
         }
@@ -149,10 +93,4 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Peaks(a) => crate::peaks::run(&a),
         Command::Bench(a) => crate::bench::run(&a),
     }
-}
-
-/// The command line as recorded in logs: arguments after the program name, so the same
-/// command gives the same bytes wherever the binary lives.
-pub(crate) fn command_line() -> String {
-    std::env::args().skip(1).collect::<Vec<_>>().join(" ")
 }

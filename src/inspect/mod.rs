@@ -8,30 +8,35 @@ pub mod export;
 
 use std::collections::BTreeMap;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde_json::{Value, json};
 
 use crate::record::{ATTACHMENT_RESOLVED_SCENE, LogReader, METADATA_OUTCOME, METADATA_RUN};
-use crate::solver::Diagnostics;
+use crate::record::Diagnostics;
+use crate::record::diagnostics::columns as diagnostics_columns;
 use crate::{Error, Result};
 
-/// Column names, in struct order: the `required` list of the diagnostics schema, which a
-/// test keeps equal to the fields of [`Diagnostics`], then the mixture fields
-/// ([`crate::solver::diagnostics::MIXTURE_COLUMNS`]), present only in two-phase logs.
-pub fn diagnostics_columns() -> Vec<String> {
-    let schema: Value = serde_json::from_str(crate::record::DIAGNOSTICS_SCHEMA_JSON)
-        .expect("schemas/diagnostics.schema.json is valid JSON (checked by tests)");
-    let mut cols: Vec<String> = schema["required"]
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .filter_map(|v| v.as_str().map(String::from))
-                .collect()
-        })
-        .unwrap_or_default();
-    cols.extend(crate::solver::diagnostics::MIXTURE_COLUMNS.iter().map(|c| c.to_string()));
-    cols
+/// `powder inspect` on the command line.
+#[derive(clap::Args, Debug)]
+pub struct InspectArgs {
+    /// Log file (MCAP) written by `powder simulate`.
+    pub log: PathBuf,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write every diagnostics sample as CSV to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Export the particle frame nearest to this time [s] (with --out).
+    #[arg(long, value_name = "T", requires = "out", allow_hyphen_values = true)]
+    pub frame: Option<f64>,
+    /// File for --frame: .csv, .ply, .vtp (ParaView PolyData) or .vtu (UnstructuredGrid).
+    #[arg(long, value_name = "FILE", requires = "frame")]
+    pub out: Option<PathBuf>,
+    /// Overwrite the --csv and --out files if it exists (without this an existing file is refused).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Where the largest value of one diagnostic occurred.
@@ -166,6 +171,7 @@ pub fn report(reader: &LogReader, diags: &[Diagnostics]) -> Value {
         "powder_version": run.get("powder_version"),
         "git_commit": run.get("git_commit"),
         "backend": run.get("backend"),
+        "backend_choice": run.get("backend_choice"),
         "adapter": run.get("adapter"),
         "driver": run.get("driver"),
         "precision": run.get("precision"),
@@ -261,6 +267,9 @@ fn text(r: &Value) -> String {
         s(&r["driver"]),
         s(&r["precision"])
     ));
+    if let Some(choice) = r["backend_choice"].as_str() {
+        o.push_str(&format!("          chosen by --backend {choice}\n"));
+    }
     o.push_str(&format!(
         "particles {} fluid, {} boundary\n",
         s(&r["fluid_particles"]),

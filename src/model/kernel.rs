@@ -2,7 +2,7 @@
 //!
 //! Mirrored by `shaders/kernel_wendland_c2.wgsl` and `shaders/kernel_cubic_spline.wgsl`.
 
-use crate::scene::KernelKind;
+use super::KernelKind;
 use std::f64::consts::PI;
 
 /// A kernel at a fixed smoothing length h.

@@ -13,10 +13,54 @@
 //! from its direct form, which has no singularity; and kappa must then be given unless
 //! nu+ = nu- (nu_bar = nu in that limit).
 
-use crate::scene::Mixture;
+use serde::{Deserialize, Serialize};
 
 /// Relative density difference below which the two phases count as equally dense.
 pub const EQUAL_DENSITY: f64 = 1e-9;
+
+/// The single-velocity snow/air mixture of Dutykh, Acary-Robert & Bresch (2011), the seed
+/// thesis's section 3.2: each particle carries the snow volume fraction phi, its material
+/// density is rho = phi rho+ + (1 - phi) rho-, its dynamic viscosity
+/// mu = phi rho+ nu+ + (1 - phi) rho- nu- (= mu0 + nu_bar rho), and rho diffuses by Fick's
+/// law, D rho/Dt = kappa lap(rho). Every term can be switched off, and is then not computed.
+/// The scene's `[mixture]` table (scene re-exports it); [`MixtureParams::new`] derives the
+/// coefficients from it.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Mixture {
+    /// Density of the heavy phase (snow) rho+ [kg/m^3].
+    pub snow_density: f64,
+    /// Kinematic viscosity of the heavy phase nu+ [m^2/s] (an effective, turbulent value for
+    /// a flowing avalanche; the molecular value of air is 1.5e-5).
+    pub snow_viscosity: f64,
+    /// Density of the light phase (air) rho- [kg/m^3]; at most `snow_density`.
+    pub air_density: f64,
+    /// Kinematic viscosity of the light phase nu- [m^2/s].
+    pub air_viscosity: f64,
+    /// Fick diffusivity kappa [m^2/s]. Default 2 nu_bar, nu_bar = (nu+ rho+ - nu- rho-)/(rho+ - rho-),
+    /// as in Dutykh et al. and the seed; required when rho+ = rho- and nu+ != nu- (nu_bar is
+    /// then undefined).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diffusivity: Option<f64>,
+    /// Fick mixing of the density (off: phi is carried unchanged by each particle).
+    #[serde(default = "default_true")]
+    pub mixing: bool,
+    /// The velocity-gradient/density-gradient coupling 2 nu_bar ((grad v)^T grad rho - grad v grad rho)
+    /// of the momentum equation (seed section 3.3.3.3).
+    #[serde(default = "default_true")]
+    pub coupling: bool,
+    /// The pressure correction -4 nu_bar mu0 grad lap(log rho) of the momentum equation.
+    #[serde(default = "default_true")]
+    pub log_laplacian: bool,
+    /// Fill the domain outside the fluid blocks with air (phi = 0) particles, so a cloud has
+    /// air to entrain. Off: the mixture flows into empty space, as in the seed thesis.
+    #[serde(default)]
+    pub ambient_air: bool,
+}
+
+fn default_true() -> bool {
+    true
+}
 
 /// Resolved mixture coefficients (SI units).
 #[derive(Clone, Debug, serde::Serialize, PartialEq)]

@@ -3,6 +3,7 @@
 //! formulas; `shaders/kernel_*.wgsl` mirror [`kernel`] and `shaders/common.wgsl` mirrors
 //! [`eos`].
 
+pub mod choices;
 pub mod eos;
 pub mod kernel;
 pub mod mixture;
@@ -10,4 +11,11 @@ pub mod mueller;
 pub mod params;
 
 pub use mixture::MixtureParams;
+pub use choices::{Formulation, KernelKind, Slip};
 pub use params::{Grid, Params};
+
+/// For `skip_serializing_if`: a zero that is the default is left out of the resolved
+/// scene, so scenes without the key keep their JSON (and hash).
+pub(crate) fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}

@@ -1,7 +1,7 @@
 //! Resolved model parameters: everything a solver needs, derived once from the scene.
 
 use super::{eos::Tait, kernel::Kernel, mixture::MixtureParams};
-use crate::scene::{Formulation, KernelKind, Slip};
+use super::{Formulation, KernelKind, Slip};
 use serde::Serialize;
 
 /// A uniform grid for neighbour search: cells at least one kernel support wide, covering
@@ -96,7 +96,7 @@ pub struct Params {
     pub slip: Slip,
     /// Coulomb friction coefficient of the bed (0: frictionless; see
     /// `solver::cpu::basal_friction`).
-    #[serde(skip_serializing_if = "crate::scene::is_zero")]
+    #[serde(skip_serializing_if = "super::is_zero")]
     pub friction: f64,
     /// Rest volume of every particle [m^3] (1 / lattice kernel sum).
     pub volume0: f64,

@@ -6,7 +6,7 @@
 //! facts live in the `powder.run` metadata record, which the caller fills.
 //!
 //! Channels:
-//! - `/diagnostics`: JSON [`crate::solver::Diagnostics`], schema `schemas/diagnostics.schema.json`.
+//! - `/diagnostics`: JSON [`Diagnostics`], schema `schemas/diagnostics.schema.json`.
 //! - `/particles`: binary [`ParticleFrame`]s, layout `schemas/particle_frame.json`.
 //! - `/boundary`: one [`ParticleFrame`] with the static wall particles.
 //! - `/foxglove/particles` (only with `simulate --foxglove`): the frames again as protobuf
@@ -15,11 +15,13 @@
 //! Each particle frame sits in its own chunk, so reading the diagnostic curve touches only
 //! the small diagnostics chunks (see [`LogReader::diagnostics`]).
 
+pub mod diagnostics;
 pub mod foxglove;
 pub mod frame;
 pub mod reader;
 pub mod writer;
 
+pub use diagnostics::Diagnostics;
 pub use frame::{ParticleFrame, decode, encode};
 pub use reader::{ChannelInfo, Integrity, LogMessage, LogReader, ReadCost, Topics};
 pub use writer::{LogWriter, WriterOptions};

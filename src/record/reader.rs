@@ -27,7 +27,7 @@ use super::{
     DIAGNOSTICS_MESSAGE_ENCODING, PARTICLE_MESSAGE_ENCODING, TOPIC_BOUNDARY, TOPIC_DIAGNOSTICS,
     TOPIC_PARTICLES, ns_to_time, time_to_ns,
 };
-use crate::solver::Diagnostics;
+use super::Diagnostics;
 use crate::{Error, Result};
 
 const MAGIC: &[u8] = mcap::MAGIC;

@@ -31,7 +31,7 @@ use super::{
     PARTICLE_LAYOUT_JSON, PARTICLE_MESSAGE_ENCODING, PARTICLE_SCHEMA_ENCODING,
     PARTICLE_SCHEMA_NAME, TOPIC_BOUNDARY, TOPIC_DIAGNOSTICS, TOPIC_PARTICLES, time_to_ns,
 };
-use crate::solver::Diagnostics;
+use super::Diagnostics;
 use crate::{Error, Result};
 
 /// Diagnostics messages per chunk when no frame closes the chunk earlier. About 300 bytes

@@ -6,7 +6,7 @@ use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 use super::camera::Camera;
-use crate::solver::gpu::GpuContext;
+use crate::device::GpuContext;
 use crate::{Error, Result};
 
 const SHADER: &str = include_str!("../../shaders/render_particles.wgsl");

@@ -25,7 +25,7 @@ use glam::Vec3;
 use crate::check::plot::Canvas;
 use crate::check::report::fmt_g;
 use crate::record::{LogReader, METADATA_RUN, ParticleFrame};
-use crate::solver::gpu::GpuContext;
+use crate::device::GpuContext;
 use crate::{Error, Result};
 use camera::{Bounds, Camera, View};
 use colormap::{Range, Rgb};

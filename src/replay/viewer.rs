@@ -30,7 +30,7 @@ use rerun::{AnyValues, Color, Mesh3D, Points3D, RecordingStream, RecordingStream
 use crate::record::ParticleFrame;
 use crate::render::Field;
 use crate::render::colormap::Range;
-use crate::solver::Diagnostics;
+use crate::record::Diagnostics;
 use crate::{Error, Result};
 
 /// The viewer's default gRPC address (rerun's own default port).
@@ -39,9 +39,6 @@ pub const DEFAULT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
 const APP_ID: &str = "powder";
 /// How long a flush may take before undelivered data is reported (replay).
 const FLUSH_TIMEOUT: Duration = Duration::from_secs(60);
-/// The same for a live run, which waits on it: a viewer that stopped answering costs the
-/// solver at most this once (the tap then stops sending).
-const LIVE_FLUSH_TIMEOUT: Duration = Duration::from_secs(10);
 const BOUNDARY_COLOR: [u8; 4] = [170, 170, 170, 90];
 /// Terrain: a pale rock grey-brown, distinct from the viridis particles.
 const TERRAIN_COLOR: [u8; 3] = [176, 160, 140];
@@ -333,6 +330,12 @@ impl Viewer {
         Ok(())
     }
 
+    /// How long [`Viewer::finish`] waits for undelivered data (a live run waits on it, so
+    /// it gives up sooner than a replay).
+    pub fn set_flush_timeout(&mut self, timeout: Duration) {
+        self.flush_timeout = timeout;
+    }
+
     /// Flushes everything to the sink; undelivered data is an error naming the sink.
     pub fn finish(self) -> Result<()> {
         self.rec.flush_with_timeout(self.flush_timeout).map_err(|e| rerun_error(&self.sink, e))?;
@@ -373,55 +376,4 @@ pub fn recording_id(run: &BTreeMap<String, String>, path: &Path) -> String {
     let d = h.finalize();
     let hex: String = d.iter().take(8).map(|b| format!("{b:02x}")).collect();
     format!("powder-{hex}")
-}
-
-/// `simulate --rerun`: the viewer as a tap on the running solver. A failure to send is
-/// kept (the first one) and reported when the run is over; the log is written regardless.
-pub struct LiveTap {
-    viewer: Option<Viewer>,
-    error: Option<Error>,
-    dropped: usize,
-}
-
-impl LiveTap {
-    pub fn new(mut viewer: Viewer) -> LiveTap {
-        viewer.flush_timeout = LIVE_FLUSH_TIMEOUT;
-        LiveTap { viewer: Some(viewer), error: None, dropped: 0 }
-    }
-
-    fn send(&mut self, f: impl FnOnce(&mut Viewer) -> Result<()>) {
-        if self.error.is_some() {
-            self.dropped += 1;
-            return;
-        }
-        if let Some(v) = self.viewer.as_mut()
-            && let Err(e) = f(v)
-        {
-            self.error = Some(e);
-        }
-    }
-
-    /// Flushes the viewer; the first error of the run, if any, with how much was not sent.
-    pub fn finish(mut self) -> Result<()> {
-        let flushed = match self.viewer.take() {
-            Some(v) => v.finish(),
-            None => Ok(()),
-        };
-        match self.error {
-            Some(e) => Err(Error::Io(format!("{e} ({} later records not sent; the log is complete)", self.dropped))),
-            None => flushed,
-        }
-    }
-}
-
-impl crate::solver::driver::Tap for LiveTap {
-    fn boundary(&mut self, frame: &ParticleFrame) {
-        self.send(|v| v.log_boundary(frame));
-    }
-    fn diagnostics(&mut self, d: &Diagnostics) {
-        self.send(|v| v.log_diagnostics(d));
-    }
-    fn frame(&mut self, frame: &ParticleFrame) {
-        self.send(|v| v.log_frame(frame));
-    }
 }

@@ -4,6 +4,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::model::is_zero;
+pub use crate::model::choices::{Formulation, KernelKind, Slip};
+pub use crate::model::mixture::Mixture;
+
 /// A complete scene. See `examples/*.toml` and the README's scene reference.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -113,43 +117,6 @@ impl Default for Material {
     }
 }
 
-/// The single-velocity snow/air mixture of Dutykh, Acary-Robert & Bresch (2011), the seed
-/// thesis's section 3.2: each particle carries the snow volume fraction phi, its material
-/// density is rho = phi rho+ + (1 - phi) rho-, its dynamic viscosity
-/// mu = phi rho+ nu+ + (1 - phi) rho- nu- (= mu0 + nu_bar rho), and rho diffuses by Fick's
-/// law, D rho/Dt = kappa lap(rho). Every term can be switched off, and is then not computed.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct Mixture {
-    /// Density of the heavy phase (snow) rho+ [kg/m^3].
-    pub snow_density: f64,
-    /// Kinematic viscosity of the heavy phase nu+ [m^2/s] (an effective, turbulent value for
-    /// a flowing avalanche; the molecular value of air is 1.5e-5).
-    pub snow_viscosity: f64,
-    /// Density of the light phase (air) rho- [kg/m^3]; at most `snow_density`.
-    pub air_density: f64,
-    /// Kinematic viscosity of the light phase nu- [m^2/s].
-    pub air_viscosity: f64,
-    /// Fick diffusivity kappa [m^2/s]. Default 2 nu_bar, nu_bar = (nu+ rho+ - nu- rho-)/(rho+ - rho-),
-    /// as in Dutykh et al. and the seed; required when rho+ = rho- and nu+ != nu- (nu_bar is
-    /// then undefined).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub diffusivity: Option<f64>,
-    /// Fick mixing of the density (off: phi is carried unchanged by each particle).
-    #[serde(default = "default_true")]
-    pub mixing: bool,
-    /// The velocity-gradient/density-gradient coupling 2 nu_bar ((grad v)^T grad rho - grad v grad rho)
-    /// of the momentum equation (seed section 3.3.3.3).
-    #[serde(default = "default_true")]
-    pub coupling: bool,
-    /// The pressure correction -4 nu_bar mu0 grad lap(log rho) of the momentum equation.
-    #[serde(default = "default_true")]
-    pub log_laplacian: bool,
-    /// Fill the domain outside the fluid blocks with air (phi = 0) particles, so a cloud has
-    /// air to entrain. Off: the mixture flows into empty space, as in the seed thesis.
-    #[serde(default)]
-    pub ambient_air: bool,
-}
 
 /// An axis-aligned block of fluid [m], with an initial velocity [m/s].
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -230,12 +197,6 @@ pub struct Walls {
     pub friction: f64,
 }
 
-/// For `skip_serializing_if`: a zero that is the default is left out of the resolved
-/// scene, so scenes without the key keep their JSON (and hash).
-pub(crate) fn is_zero(v: &f64) -> bool {
-    *v == 0.0
-}
-
 /// Terrain from a digital elevation model (see [`super::terrain`] for the axes: x east,
 /// y up = elevation, z south, from the grid's north-west corner). Gravity must point down -y.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -284,16 +245,6 @@ impl Terrain {
     }
 }
 
-/// Tangential wall condition (Adami, Hu & Adams 2012).
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum Slip {
-    /// Zero velocity at the wall: viscous stresses act against the wall.
-    #[default]
-    NoSlip,
-    /// No tangential stress: the wall only pushes (pressure).
-    FreeSlip,
-}
 
 /// A planar wall through `point` with `normal` pointing into the fluid [m].
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -315,32 +266,7 @@ pub struct Resolution {
     pub particles: Option<u64>,
 }
 
-/// SPH smoothing kernel.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum KernelKind {
-    /// Wendland C2 (Wendland 1995): no pairing instability, smooth gradients.
-    #[default]
-    WendlandC2,
-    /// Cubic B-spline M4 (Monaghan & Lattanzio 1985).
-    CubicSpline,
-}
 
-/// Which discretisation runs the scene.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
-pub enum Formulation {
-    /// This project's: number-density volumes, Tait with a common stiffness, Wendland C2 (or
-    /// `kernel`), first-derivative Laplacians, Adami walls, adaptive kick-drift-kick.
-    #[default]
-    Powder,
-    /// The seed thesis's own algorithm (its chapter 4), for comparison: Mueller et al. (2003)
-    /// poly6/spiky/viscosity kernels, mass-summation density with its reference-density
-    /// correction, kernel-Laplacian diffusion, a fixed step, semi-implicit Euler and a box
-    /// whose walls stop particles (no-slip on the floor). CPU backend only; it does not use
-    /// `artificial_viscosity` or `walls.slip`, which the seed's algorithm does not have.
-    Thesis,
-}
 
 /// Numerical choices. Defaults are the robust ones.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

@@ -290,7 +290,7 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
             plan.fluid, plan.wall, plan.dx
         )));
     }
-    crate::solver::memory::check_host(plan.resolve_bytes(), "placing the particles", "")?;
+    crate::memory::check_host(plan.resolve_bytes(), "placing the particles", "")?;
     let Lattice { dx, dmax, n_axis, h, kernel, wall_layers, thickness, grid, ambient } = lat;
     let d = scene.domain.clone();
     let num = &scene.numerics;

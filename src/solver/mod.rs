@@ -6,14 +6,13 @@
 //! time step, the divergence guard and the diagnostics all come.
 
 pub mod cpu;
-pub mod diagnostics;
-pub mod driver;
 pub mod gpu;
-pub mod memory;
+pub mod grid;
+pub mod open;
 pub mod reduction;
 pub mod thesis;
 
-pub use diagnostics::Diagnostics;
+pub use open::{BackendKind, Selection, open, select};
 pub use reduction::{Failure, FailureCause, Reduction};
 
 use crate::Result;

@@ -2,7 +2,7 @@
 //! divergence guard and every diagnostic. Mirrored by `shaders/reduce.wgsl`; both sum in a
 //! fixed order so results do not depend on thread timing.
 
-use super::Diagnostics;
+use crate::record::Diagnostics;
 use crate::model::Params;
 
 /// Why the divergence guard stopped a run.

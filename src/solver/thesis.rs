@@ -30,7 +30,8 @@
 //! is cut by a free surface: that, and the reference-density correction, are what the
 //! seed's conclusion reports as a compressed core and an over-expanding cloud.
 
-use super::cpu::neighbors::{CellIndex, Search, sort_by_cell};
+use super::cpu::neighbors::Search;
+use super::grid::{CellIndex, sort_by_cell};
 use super::cpu::reduce::{ReduceView, reduce};
 use super::{Advance, Backend, BackendInfo, Failure, Reduction};
 use crate::Result;

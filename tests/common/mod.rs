@@ -4,7 +4,9 @@
 
 use powder::record::{LogReader, LogWriter};
 use powder::scene::{self, Resolved, resolve::Overrides};
-use powder::solver::{Backend, cpu::CpuSolver, driver, gpu::GpuContext, gpu::GpuSolver};
+use powder::simulate::driver;
+use powder::device::GpuContext;
+use powder::solver::{Backend, BackendKind, gpu::GpuSolver};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -41,10 +43,21 @@ pub fn gpu(res: &Resolved) -> GpuSolver {
 }
 
 pub fn backend(which: Which, res: &Resolved) -> Box<dyn Backend> {
-    match which {
-        Which::Gpu => Box::new(gpu(res)),
-        Which::Cpu => Box::new(CpuSolver::new(res)),
-    }
+    open(
+        match which {
+            Which::Gpu => BackendKind::Gpu,
+            Which::Cpu => BackendKind::Cpu,
+        },
+        res,
+    )
+}
+
+/// The backend `kind` for a resolved scene, through the factory `powder simulate` uses
+/// (size checks and refusals included). CI has Mesa lavapipe, so a missing adapter fails.
+pub fn open(kind: BackendKind, res: &Resolved) -> Box<dyn Backend> {
+    let plan = scene::resolve::plan(&res.scene, &Overrides::default()).expect("the resolved scene plans again");
+    powder::solver::open(kind, &plan, res)
+        .unwrap_or_else(|e| panic!("{} backend opens (CI installs Mesa lavapipe; set WGPU_BACKEND=vulkan): {e}", kind.name()))
 }
 
 /// Runs the resolved scene into `dir/name.mcap` and opens the log.

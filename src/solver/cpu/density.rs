@@ -11,7 +11,8 @@
 
 #[cfg(target_arch = "x86_64")]
 use super::neighbors::has_avx512;
-use super::neighbors::{CHUNK, CellIndex, Coords, ListChunk, NeighborLists, Search};
+use super::neighbors::{CHUNK, Coords, ListChunk, NeighborLists, Search};
+use crate::solver::grid::CellIndex;
 use crate::model::Params;
 use rayon::prelude::*;
 

@@ -14,7 +14,7 @@
 use super::forces::{FluidView, WallView};
 use super::neighbors::{CHUNK, NeighborLists, Search};
 use crate::model::Params;
-use crate::scene::Slip;
+use crate::model::Slip;
 use rayon::prelude::*;
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {

@@ -15,7 +15,7 @@
 
 use super::neighbors::{CHUNK, NeighborLists, Search};
 use crate::model::Params;
-use crate::scene::Slip;
+use crate::model::Slip;
 use rayon::prelude::*;
 
 /// Fluid state the force pass reads (sorted order).

@@ -22,7 +22,8 @@ pub mod reduce;
 pub mod wall_pressure;
 
 use self::forces::{FluidView, WallView};
-use self::neighbors::{CellIndex, Coords, NeighborLists, sort_by_cell};
+use self::neighbors::{Coords, NeighborLists};
+use super::grid::{CellIndex, sort_by_cell};
 use super::{Advance, Backend, BackendInfo, Failure, PassCosts, Reduction};
 use crate::Result;
 use crate::model::Params;

@@ -5,7 +5,8 @@
 //! phi, so a wall is neither a source nor a sink of snow), and the ghost velocity v_w = -(sum_f v_f W_wf)/sum_f W_wf
 //! that makes the wall no-slip in the viscous term.
 
-use super::neighbors::{CHUNK, CellIndex, Coords, Pairs, Search};
+use super::neighbors::{CHUNK, Coords, Pairs, Search};
+use crate::solver::grid::CellIndex;
 use crate::model::Params;
 use rayon::prelude::*;
 

@@ -1,10 +1,8 @@
 //! The GPU solver: wgpu compute pipelines, one WGSL file per pass under `shaders/`.
 
-pub mod context;
 pub mod params;
 pub mod shaders;
 pub mod solver;
 pub mod sort;
 
-pub use context::GpuContext;
 pub use solver::GpuSolver;

@@ -2,7 +2,7 @@
 //! `shaders/common.wgsl` (16-byte aligned vectors first, then scalars).
 
 use crate::model::Params;
-use crate::scene::Slip;
+use crate::model::Slip;
 use bytemuck::{Pod, Zeroable};
 
 #[repr(C)]

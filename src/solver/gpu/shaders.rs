@@ -2,7 +2,7 @@
 //! `common.wgsl` (parameters, EOS, neighbour lookup) + the scene's kernel file + the pass.
 //! Only the scene's kernel is compiled in, so a pass never branches on the kernel choice.
 
-use crate::scene::KernelKind;
+use crate::model::KernelKind;
 
 pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
 pub const KERNEL_WENDLAND_C2: &str = include_str!("../../../shaders/kernel_wendland_c2.wgsl");

@@ -4,14 +4,14 @@
 //! is recorded into one command buffer: the time step is chosen on the GPU by the
 //! reduction, so nothing is read back until the batch ends (then only the 48-byte clock).
 
-use super::context::{GpuContext, dispatch_1d, grid_1d};
+use crate::device::{GpuContext, dispatch_1d, grid_1d};
 use super::params::{GpuClock, GpuParams, GpuPartial};
 use super::shaders::{self, pass_source, reduction_source};
 use super::sort::RadixSorter;
 use crate::model::Params;
 use crate::record::ParticleFrame;
 use crate::scene::Resolved;
-use crate::solver::cpu::neighbors::{CellTable, cell_ranges, sort_permutation};
+use crate::solver::grid::{CellTable, cell_ranges, sort_permutation};
 use crate::solver::{Advance, Backend, BackendInfo, Failure, FailureCause, PassCosts, Reduction};
 use crate::{Error, Result};
 
@@ -151,7 +151,7 @@ impl GpuSolver {
             // A discrete GPU out of memory lands here, before any step.
             return Err(Error::Gpu(format!(
                 "allocating {} of GPU buffers for {n} fluid + {nw} wall particles failed on {}: {e}; use fewer particles (--particles) or --backend cpu",
-                crate::solver::memory::gb(ctx.allocated_bytes()),
+                crate::memory::gb(ctx.allocated_bytes()),
                 ctx.adapter_info.name
             )));
         }
@@ -467,7 +467,7 @@ impl GpuSolver {
         check_memory(ctx, plan.fluid, plan.wall, plan.cells)?;
         if matches!(ctx.adapter_info.device_type, wgpu::DeviceType::Cpu | wgpu::DeviceType::IntegratedGpu) {
             let what = format!("the GPU backend on {} (host memory)", ctx.adapter_info.name);
-            crate::solver::memory::check_host(Self::estimate_bytes(plan) + plan.resolve_bytes(), &what, ", or --backend cpu")?;
+            crate::memory::check_host(Self::estimate_bytes(plan) + plan.resolve_bytes(), &what, ", or --backend cpu")?;
         }
         Ok(())
     }
@@ -490,9 +490,9 @@ fn check_memory(ctx: &GpuContext, n: u64, nw: u64, cells: u64) -> Result<()> {
     if largest > limit {
         return Err(Error::Gpu(format!(
             "{n} fluid + {nw} wall particles and {cells} grid cells need a GPU buffer of {} ({what}), but {} allows {} per buffer ({name}); use fewer particles (--particles) or --backend cpu",
-            crate::solver::memory::gb(largest),
+            crate::memory::gb(largest),
             ctx.adapter_info.name,
-            crate::solver::memory::gb(limit),
+            crate::memory::gb(limit),
         )));
     }
     Ok(())

@@ -20,7 +20,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use super::context::{GpuContext, dispatch_1d};
+use crate::device::{GpuContext, dispatch_1d};
 use crate::{Error, Result};
 
 /// Keys per block (the workgroup size of the histogram pass).

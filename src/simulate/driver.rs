@@ -2,7 +2,8 @@
 //! and frames, guard against divergence, honour SIGINT. Time is kept here in f64; backends
 //! clip their last step so every sample lands exactly on its time.
 
-use super::{Backend, Diagnostics, Failure, FailureCause};
+use crate::solver::{Backend, Failure, FailureCause};
+use crate::record::Diagnostics;
 use crate::record::{LogWriter, ParticleFrame};
 use crate::scene::Resolved;
 use crate::{Error, Result};
@@ -217,7 +218,7 @@ fn check_finite(d: &Diagnostics, step: u64) -> Result<()> {
     Ok(())
 }
 
-fn diverged(res: &Resolved, step: u64, t: f64, f: Failure, r: &super::Reduction) -> Error {
+fn diverged(res: &Resolved, step: u64, t: f64, f: Failure, r: &crate::solver::Reduction) -> Error {
     let p = &res.params;
     let what = match f.cause {
         FailureCause::NonFinite => "has a NaN or infinite position, velocity or acceleration".to_string(),

@@ -1,6 +1,7 @@
-//! Scalar diagnostics of the fluid state, one record per sample time.
-//! The JSON form of this struct is the `/diagnostics` channel; its schema is
-//! `schemas/diagnostics.schema.json`.
+//! Scalar diagnostics of the fluid state, one record per sample time: part of the log's
+//! vocabulary, so it lives beside its schema. The JSON form of this struct is the
+//! `/diagnostics` channel; its schema is `schemas/diagnostics.schema.json`. The solvers
+//! fill it, inspect, check and replay read it.
 
 use serde::{Deserialize, Serialize};
 
@@ -57,3 +58,17 @@ pub struct Diagnostics {
 /// `dependentRequired`: one present means all present).
 pub const MIXTURE_COLUMNS: [&str; 8] =
     ["snow_mass", "air_mass", "mixing_volume", "core_front", "cloud_front", "cloud_height", "phi_min", "phi_max"];
+
+/// Column names, in struct order: the `required` list of the diagnostics schema, which a
+/// test keeps equal to the fields of [`Diagnostics`], then the [`MIXTURE_COLUMNS`],
+/// present only in two-phase logs.
+pub fn columns() -> Vec<String> {
+    let schema: serde_json::Value = serde_json::from_str(super::DIAGNOSTICS_SCHEMA_JSON)
+        .expect("schemas/diagnostics.schema.json is valid JSON (checked by tests)");
+    let mut cols: Vec<String> = schema["required"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|v| v.as_str().map(String::from)).collect())
+        .unwrap_or_default();
+    cols.extend(MIXTURE_COLUMNS.iter().map(|c| c.to_string()));
+    cols
+}

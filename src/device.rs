@@ -1,4 +1,5 @@
-//! The wgpu device, queue and the small helpers every GPU pass uses.
+//! The wgpu device, queue and the small helpers every GPU pass uses: shared by the solver's
+//! GPU path and by `render`, so neither reaches into the other.
 //!
 //! Why it looks like this: powder promises "same scene, same bytes", so the GPU path has to
 //! fail loudly rather than silently produce something else. The instance reads

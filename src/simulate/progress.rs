@@ -1,7 +1,7 @@
 //! The `simulate` progress bar: sim time, steps, dt, particle-steps per second and ETA.
 //! Hidden when stderr is not a terminal or with `--quiet`.
 
-use crate::solver::driver::Progress;
+use super::driver::Progress;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::time::Instant;

@@ -1,18 +1,68 @@
-//! `powder simulate SCENE -o OUT.mcap`: scene -> model -> solver -> record.
+//! `powder simulate SCENE -o OUT.mcap`, the pipeline above the solver and the log:
+//! scene -> model -> solver -> record, with the run loop ([`driver`]), the progress bar
+//! ([`progress`]) and the live `--rerun` tap beside it. `cli` only dispatches here; the
+//! solver knows nothing of logs, bars or viewers.
 
-use super::progress::Bar;
-use super::{BackendKind, SimulateArgs};
+pub mod driver;
+mod live;
+mod progress;
+
+use progress::Bar;
 use crate::record::{LogWriter, WriterOptions};
-use crate::render::Field;
-use crate::render::colormap::Range;
-use crate::replay::viewer::{self, Coloring, LiveTap, Sink, Viewer};
-use crate::scene::{self, Formulation, resolve::Overrides};
-use crate::solver::{Backend, BackendInfo, cpu::CpuSolver, driver, gpu::GpuContext, gpu::GpuSolver, thesis::ThesisSolver};
+use crate::replay::viewer;
+use crate::scene::{self, resolve::Overrides};
+use crate::solver::{BackendInfo, BackendKind};
 use crate::{Error, Result};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+
+/// `powder simulate` on the command line.
+#[derive(clap::Args, Debug)]
+pub struct SimulateArgs {
+    /// Scene file (TOML), e.g. examples/dam_break.toml.
+    pub scene: PathBuf,
+    /// Output log (MCAP).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Simulated time to run [s] (overrides output.end_time).
+    #[arg(long, value_name = "SECONDS")]
+    pub until: Option<f64>,
+    /// Rescale the resolution to about N fluid particles.
+    #[arg(long, value_name = "N")]
+    pub particles: Option<u64>,
+    /// Solver backend: `auto` runs the GPU path on a hardware GPU and the CPU reference
+    /// where the only adapter is a software rasteriser (lavapipe) or there is none.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub backend: BackendKind,
+    /// Interval between particle frames [s] (overrides output.frame_every).
+    #[arg(long, value_name = "SECONDS")]
+    pub frame_every: Option<f64>,
+    /// Discretisation (overrides numerics.formulation): this project's, or the seed
+    /// thesis's algorithm for comparison (CPU only).
+    #[arg(long, value_enum)]
+    pub formulation: Option<crate::scene::Formulation>,
+    /// After the run, take N more steps timing every pass (GPU timestamp queries, or the
+    /// wall clock on the CPU) and print each pass's cost per step. The log is not changed.
+    #[arg(long, value_name = "N")]
+    pub profile: Option<u32>,
+    /// Also stream the run live to a Rerun viewer over gRPC while writing the log (default
+    /// URL rerun+http://127.0.0.1:9876/proxy; start the viewer first with `rerun`).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = crate::replay::viewer::DEFAULT_URL)]
+    pub rerun: Option<String>,
+    /// Also write every particle frame as a protobuf foxglove.PointCloud on
+    /// /foxglove/particles, so Foxglove and Rerun's MCAP import open the log without powder.
+    #[arg(long)]
+    pub foxglove: bool,
+    /// Overwrite the output log if it exists (without this an existing file is refused).
+    #[arg(long)]
+    pub force: bool,
+    /// No progress bar, no summary line.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
 
 pub fn run(args: &SimulateArgs) -> Result<()> {
     // Before anything is read or computed: a log that may not be written is refused at once.
@@ -31,35 +81,20 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     // Sizes first: a scene too large for the backend or the machine is refused before a
     // particle is placed.
     let plan = scene::resolve::plan(&file.scene, &ov).map_err(in_scene)?;
-    let thesis = ov.formulation.unwrap_or(file.scene.numerics.formulation) == Formulation::Thesis;
-    if thesis && args.backend == BackendKind::Gpu {
-        return Err(crate::Error::input(format!(
-            "{}: formulation \"thesis\" (the seed's algorithm, kept for comparison) runs on the CPU only; add --backend cpu",
-            args.scene.display()
-        )));
+    let formulation = ov.formulation.unwrap_or(file.scene.numerics.formulation);
+    let selection = crate::solver::select(args.backend, &plan, formulation).map_err(in_scene)?;
+    if let Some(note) = selection.note()
+        && !args.quiet
+    {
+        eprintln!("powder: --backend auto: {note}");
     }
-    let gpu = match args.backend {
-        BackendKind::Gpu => {
-            let ctx = GpuContext::new()?;
-            GpuSolver::check_fits(&ctx, &plan)?;
-            Some(ctx)
-        }
-        BackendKind::Cpu => {
-            let need = CpuSolver::estimate_bytes(&plan) + plan.resolve_bytes();
-            crate::solver::memory::check_host(need, "the CPU reference solver", ", or --backend gpu")?;
-            None
-        }
-    };
+    let choice = selection.note().map(|n| format!("auto: {n}"));
     let res = scene::resolve(&file.scene, &ov).map_err(in_scene)?;
     let resolved_json = res.to_json();
 
-    let mut backend: Box<dyn Backend> = match gpu {
-        Some(ctx) => Box::new(GpuSolver::new(ctx, &res)?),
-        None if thesis => Box::new(ThesisSolver::new(&res)),
-        None => Box::new(CpuSolver::new(&res)),
-    };
+    let mut backend = selection.open(&res)?;
     let info = backend.info();
-    let meta = run_metadata(&file.name, &resolved_json, &info, &res);
+    let meta = run_metadata(&file.name, &resolved_json, &info, choice.as_deref(), &res);
     // A viewer that is not there is found out before the log is created or a step taken.
     if let Some(url) = &args.rerun {
         viewer::check_url(url, "--rerun")?;
@@ -76,7 +111,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         log.attach_referenced(name, data)?;
     }
     let mut live = match &args.rerun {
-        Some(url) => Some(live_viewer(url, &meta, &args.output, &res, &file.name, &file.bytes)?),
+        Some(url) => Some(live::open(url, &meta, &args.output, &res, &file.name, &file.bytes)?),
         None => None,
     };
 
@@ -133,41 +168,17 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     Ok(())
 }
 
-/// The live viewer of `--rerun`, with the scene document already sent. Colours: phi on
-/// [0, 1] for a mixture, otherwise speed over the range seen so far.
-fn live_viewer(
-    url: &str,
-    meta: &BTreeMap<String, String>,
-    output: &std::path::Path,
-    res: &scene::Resolved,
-    scene_name: &str,
-    scene_bytes: &[u8],
-) -> Result<LiveTap> {
-    let mixture = res.params.mixture.is_some();
-    let coloring = if mixture {
-        Coloring { field: Field::Phi, range: Some(Range { lo: 0.0, hi: 1.0 }) }
-    } else {
-        Coloring { field: Field::Speed, range: None }
-    };
-    let v = Viewer::open(
-        Sink::Connect(url.to_string()),
-        &viewer::recording_id(meta, output),
-        &res.scene.name,
-        res.params.dx,
-        Some(res.params.up),
-        coloring,
-        mixture,
-    )?;
-    v.log_scene(meta, Some((scene_name, &String::from_utf8_lossy(scene_bytes))))?;
-    if let Some(dem) = res.scene.terrain.as_ref().and_then(|t| t.grid.as_ref()) {
-        v.log_terrain(dem)?;
-    }
-    Ok(LiveTap::new(v))
-}
-
 /// The `powder.run` metadata record. Only `created` is wall-clock, and it honours
-/// SOURCE_DATE_EPOCH so reproducible runs give identical bytes.
-fn run_metadata(scene_name: &str, resolved_json: &str, info: &BackendInfo, res: &scene::Resolved) -> BTreeMap<String, String> {
+/// SOURCE_DATE_EPOCH so reproducible runs give identical bytes. `backend_choice` is there
+/// only when `--backend auto` chose (what it chose and why); an explicit `--backend` leaves
+/// the record as it always was.
+fn run_metadata(
+    scene_name: &str,
+    resolved_json: &str,
+    info: &BackendInfo,
+    choice: Option<&str>,
+    res: &scene::Resolved,
+) -> BTreeMap<String, String> {
     let hash = Sha256::digest(resolved_json.as_bytes());
     let hash: String = hash.iter().map(|b| format!("{b:02x}")).collect();
     let created = std::env::var("SOURCE_DATE_EPOCH")
@@ -182,11 +193,14 @@ fn run_metadata(scene_name: &str, resolved_json: &str, info: &BackendInfo, res: 
     };
     put("powder_version", env!("CARGO_PKG_VERSION").to_string());
     put("git_commit", env!("POWDER_GIT_COMMIT").to_string());
-    put("command_line", super::command_line());
+    put("command_line", command_line());
     put("scene_file", scene_name.to_string());
     put("scene_name", res.scene.name.clone());
     put("scene_hash", hash);
     put("backend", info.name.clone());
+    if let Some(c) = choice {
+        put("backend_choice", c.to_string());
+    }
     put("adapter", info.adapter.clone());
     put("driver", info.driver.clone());
     put("precision", info.precision.clone());
@@ -195,6 +209,12 @@ fn run_metadata(scene_name: &str, resolved_json: &str, info: &BackendInfo, res: 
     put("particle_spacing", format!("{}", res.params.dx));
     put("created", iso8601(created));
     m
+}
+
+/// The command line as recorded in logs: arguments after the program name, so the same
+/// command gives the same bytes wherever the binary lives.
+fn command_line() -> String {
+    std::env::args().skip(1).collect::<Vec<_>>().join(" ")
 }
 
 /// Seconds since the Unix epoch as an ISO 8601 UTC timestamp (civil-from-days, H. Hinnant).
