@@ -9,7 +9,9 @@
 # pair of logs differs or a run fails on one side only.
 set -uo pipefail
 cd "$(dirname "$0")/.."
-before="$1"; after="$2"; work="${3:-target/compare_examples}"
+repo="$PWD"
+abs() { case "$1" in /*) echo "$1" ;; *) echo "$repo/$1" ;; esac; }
+before="$(abs "$1")"; after="$(abs "$2")"; work="$(abs "${3:-target/compare_examples}")"
 export WGPU_BACKEND="${WGPU_BACKEND:-vulkan}"
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp/powder-xdg-$(id -u)}"
 export SOURCE_DATE_EPOCH=0
@@ -23,9 +25,9 @@ cases=(
   "inclined_slide examples/inclined_slide.toml gpu,cpu --particles 2500 --until 0.03 --frame-every 0.03"
   "poiseuille examples/poiseuille.toml gpu,cpu --until 0.05 --frame-every 0.05"
   "lock_exchange examples/lock_exchange.toml gpu,cpu --until 0.05 --frame-every 0.05"
-  "parabolic_slope examples/parabolic_slope.toml gpu,cpu --particles 2000 --until 0.01 --frame-every 0.01"
+  "parabolic_slope examples/parabolic_slope.toml gpu,cpu --particles 6000 --until 0.005 --frame-every 0.005"
   "alpine_gully examples/alpine_gully.toml gpu,cpu --particles 2000 --until 0.005 --frame-every 0.005"
-  "powder_cloud examples/powder_cloud.toml gpu,cpu --particles 2000 --until 0.002 --frame-every 0.002"
+  "powder_cloud examples/powder_cloud.toml gpu,cpu --particles 40000 --until 0.0002 --frame-every 0.0002"
   "thesis_fig501 examples/thesis_fig501.toml cpu --particles 1000 --until 0.005 --frame-every 0.005"
   "thesis_fig502 examples/thesis_fig502.toml cpu --particles 1000 --until 0.005 --frame-every 0.005"
   "thesis_fig503 examples/thesis_fig503.toml cpu --particles 1000 --until 0.005 --frame-every 0.005"
@@ -37,9 +39,11 @@ for c in "${cases[@]}"; do
   for b in ${backends//,/ }; do
     for side in before after; do
       bin="$before"; [ "$side" = after ] && bin="$after"
+      # The same command line on both sides (it is recorded in the log): the same scene
+      # path and a log name relative to each side's directory.
       # shellcheck disable=SC2086
-      "$bin" simulate "$scene" -o "$work/$side/$name.$b.mcap" --force --quiet --backend "$b" $opts \
-        >"$work/$side/$name.$b.out" 2>&1
+      (cd "$work/$side" && "$bin" simulate "$repo/$scene" -o "$name.$b.mcap" --force --quiet --backend "$b" $opts \
+        >"$name.$b.out" 2>&1)
       echo $? >"$work/$side/$name.$b.rc"
     done
     rb=$(cat "$work/before/$name.$b.rc"); ra=$(cat "$work/after/$name.$b.rc")
