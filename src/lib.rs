@@ -8,6 +8,7 @@
 pub mod bench;
 pub mod check;
 pub mod cli;
+pub mod draw;
 pub mod error;
 pub mod inspect;
 pub mod model;

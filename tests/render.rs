@@ -6,7 +6,7 @@ mod common;
 
 use powder::record::{LogWriter, ParticleFrame};
 use powder::render::camera::Bounds;
-use powder::render::colormap::{Range, viridis};
+use powder::draw::colormap::{Range, viridis};
 use powder::render::{CameraSpec, Field, Picture, Renderer, Style, background};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;

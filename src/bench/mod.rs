@@ -21,6 +21,7 @@ use std::time::Instant;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 
+use crate::draw::number::sig;
 use crate::record::{LogReader, LogWriter};
 use crate::scene::{self, Formulation, resolve::Overrides};
 use crate::solver::{Backend, cpu::CpuSolver, driver, gpu::GpuContext, gpu::GpuSolver, thesis::ThesisSolver};
@@ -298,14 +299,6 @@ pub fn pareto_front(rows: &[&RunResult]) -> Vec<usize> {
     front
 }
 
-fn g(x: f64) -> String {
-    if !x.is_finite() {
-        return "n/a".into();
-    }
-    let a = x.abs();
-    if a != 0.0 && !(1e-3..1e5).contains(&a) { format!("{x:.3e}") } else { format!("{x:.4}") }
-}
-
 /// The markdown report: the runs per study (with their convergence order and Pareto
 /// front), then the per-pass shares.
 pub fn markdown(results: &[RunResult]) -> String {
@@ -335,15 +328,15 @@ pub fn markdown(results: &[RunResult]) -> String {
                 r.variant,
                 r.backend,
                 r.across,
-                g(r.spacing),
+                sig(r.spacing, 4),
                 r.fluid_particles,
                 r.steps,
                 r.wall_seconds,
-                g(r.particle_steps_per_second),
+                sig(r.particle_steps_per_second, 4),
                 r.bytes_per_particle,
                 100.0 * r.readback_share,
                 100.0 * r.write_share,
-                g(r.error),
+                sig(r.error, 4),
                 if front.contains(&i) { "yes" } else { "" }
             ));
         }

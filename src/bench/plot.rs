@@ -1,165 +1,175 @@
-//! The bench plots, log-log, drawn on the check plot's canvas (no system fonts):
-//! error against wall time with the Pareto front joined, and error against particle
-//! spacing for the base resolution series with the fitted convergence order per backend.
+//! The bench plots, log-log, drawn by `plotters` with the bundled font
+//! (`crate::draw::chart`): error against wall time with the Pareto front joined, and error
+//! against particle spacing for the base resolution series with the fitted convergence order
+//! per backend. The legend has a column of its own right of the axes, so it never hides a
+//! run.
 
 use std::path::Path;
 
+use plotters::coord::combinators::WithKeyPoints;
+use plotters::prelude::*;
+
 use super::{RunResult, convergence_order, pareto_front};
 use crate::Result;
-use crate::check::plot::{Canvas, Frame};
+use crate::draw::chart::{self, Area, LogAxis, Painted};
 
-type Rgb = [u8; 3];
-const BLACK: Rgb = [20, 20, 20];
-const GREY: Rgb = [160, 160, 160];
-const LIGHT: Rgb = [230, 230, 230];
+const INK: RGBColor = RGBColor(20, 20, 20);
+const GREY: RGBColor = RGBColor(110, 110, 110);
+const GRID: RGBColor = RGBColor(215, 215, 215);
+const FINE_GRID: RGBColor = RGBColor(240, 240, 240);
 /// Backend colours (gpu, cpu) and the front's.
-const GPU: Rgb = [30, 80, 200];
-const CPU: Rgb = [210, 100, 20];
-const FRONT: Rgb = [20, 140, 40];
+const GPU: RGBColor = RGBColor(30, 80, 200);
+const CPU: RGBColor = RGBColor(210, 100, 20);
+const FRONT: RGBColor = RGBColor(20, 140, 40);
 
 const W: usize = 900;
 const H: usize = 560;
+/// The legend's column on the right.
+const LEGEND_W: u32 = 280;
 
-fn color(backend: &str) -> Rgb {
+fn color(backend: &str) -> RGBColor {
     if backend == "gpu" { GPU } else { CPU }
 }
 
-/// The log10 range of the finite positive values, padded by a tenth of its span (at least
-/// half a decade wide, so a cluster of close values still spreads over the frame).
-fn log_range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
-    let logs: Vec<f64> = vals.filter(|v| v.is_finite() && *v > 0.0).map(f64::log10).collect();
-    let lo = logs.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    if !lo.is_finite() {
-        return (0.0, 1.0);
-    }
-    let mid = 0.5 * (lo + hi);
-    let half = (0.5 * (hi - lo) * 1.2).max(0.25);
-    (mid - half, mid + half)
+/// Whether a point can sit on log-log axes.
+fn positive(x: f64, y: f64) -> bool {
+    x.is_finite() && y.is_finite() && x > 0.0 && y > 0.0
 }
 
-/// Tick values 1, 2 and 5 times powers of ten inside [lo, hi] (log10), as (log10, label).
-fn ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
-    let mut out = Vec::new();
-    for k in (lo.floor() as i64)..=(hi.ceil() as i64) {
-        for m in [1.0, 2.0, 5.0] {
-            let v = m * 10f64.powi(k as i32);
-            let l = v.log10();
-            if l >= lo && l <= hi {
-                let label = if (-2..=3).contains(&k) { format!("{}", v) } else { format!("{m}e{k}") };
-                out.push((l, label));
-            }
+type LogLog<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<WithKeyPoints<LogCoord<f64>>, WithKeyPoints<LogCoord<f64>>>>;
+
+/// The titled log-log axes over `x` and `y`, with their ticks, labels and grid drawn.
+fn axes<'a, 'b>(
+    area: &'a Area<'b>,
+    title: &str,
+    (x, y): (&LogAxis, &LogAxis),
+    (x_name, y_name): (&str, &str),
+) -> std::result::Result<LogLog<'a, 'b>, Box<dyn std::error::Error>> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, chart::text(22.0, INK))
+        .margin(14)
+        .x_label_area_size(48)
+        .y_label_area_size(72)
+        .build_cartesian_2d(x.coord(), y.coord())?;
+    chart
+        .configure_mesh()
+        .x_label_formatter(&chart::log_label)
+        .y_label_formatter(&chart::log_label)
+        .x_desc(x_name)
+        .y_desc(y_name)
+        .label_style(chart::text(14.0, INK))
+        .axis_desc_style(chart::text(14.0, GREY))
+        .bold_line_style(GRID)
+        .light_line_style(FINE_GRID)
+        .axis_style(GREY)
+        .draw()?;
+    Ok(chart)
+}
+
+/// What a legend line shows before its text.
+enum Swatch {
+    Marker(RGBColor),
+    Line(RGBColor),
+    Nothing,
+}
+
+/// The legend column: one line per entry, from the top.
+fn legend(area: &Area, entries: &[(Swatch, String)]) -> Painted {
+    let style = chart::text(14.0, INK);
+    for (k, (swatch, text)) in entries.iter().enumerate() {
+        let y = 80 + 20 * k as i32;
+        match swatch {
+            Swatch::Marker(c) => area.draw(&Circle::new((10, y + 7), 4, c.filled()))?,
+            Swatch::Line(c) => area.draw(&PathElement::new(vec![(2, y + 7), (18, y + 7)], c.stroke_width(2)))?,
+            Swatch::Nothing => {}
         }
+        area.draw_text(text, &style, (26, y))?;
     }
-    // Too many on a long axis: keep the decades only.
-    if out.len() > 8 {
-        out.retain(|(l, _)| (l - l.round()).abs() < 1e-9);
-    }
-    out
+    Ok(())
 }
 
-fn axes(cv: &mut Canvas, f: &Frame, title: &str, xlabel: &str, ylabel: &str) {
-    cv.outline(f, GREY);
-    for (l, label) in ticks(f.t0, f.t1) {
-        let x = f.x(l).round() as usize;
-        for y in f.y0 + 1..f.y1 {
-            if y % 4 == 0 {
-                cv.set(x as i64, y as i64, LIGHT);
-            }
-        }
-        cv.text_center(x, f.y1 + 8, &label, BLACK);
-    }
-    for (l, label) in ticks(f.v0, f.v1) {
-        let y = f.y(l).round() as usize;
-        for x in f.x0 + 1..f.x1 {
-            if x % 4 == 0 {
-                cv.set(x as i64, y as i64, LIGHT);
-            }
-        }
-        cv.text_right(f.x0 - 6, y.saturating_sub(4), &label, BLACK);
-    }
-    cv.text_scaled(f.x0, 14, title, BLACK, 2);
-    cv.text_center((f.x0 + f.x1) / 2, f.y1 + 26, xlabel, BLACK);
-    cv.text(8, f.y0 - 16, ylabel, BLACK);
+/// The study name and error measure of a study's rows.
+fn names<'r>(rows: &[&'r RunResult]) -> (&'r str, &'r str) {
+    rows.first().map_or(("", "error"), |r| (r.study.as_str(), r.error_measure.as_str()))
 }
 
-fn frame_for(xs: &[f64], ys: &[f64]) -> Frame {
-    let (t0, t1) = log_range(xs.iter().copied());
-    let (v0, v1) = log_range(ys.iter().copied());
-    Frame { x0: 90, x1: W - 300, y0: 70, y1: H - 60, t0, t1, v0, v1 }
-}
-
-fn at(f: &Frame, x: f64, y: f64) -> (f64, f64) {
-    (f.x(x.log10()), f.y(y.log10()))
-}
-
-/// Error against wall time, every run a marker (backend colour), the Pareto front joined.
+/// Error against wall time, every run a marker (backend colour), the Pareto front joined and
+/// its runs numbered beside their markers and named in the legend (the table names every
+/// run; names beside close markers would pile up).
 pub fn pareto(rows: &[&RunResult], path: &Path) -> Result<()> {
-    let xs: Vec<f64> = rows.iter().map(|r| r.wall_seconds).collect();
-    let ys: Vec<f64> = rows.iter().map(|r| r.error).collect();
-    let f = frame_for(&xs, &ys);
-    let mut cv = Canvas::new(W, H);
-    let study = rows.first().map_or("", |r| r.study.as_str());
-    axes(&mut cv, &f, &format!("{study}: error vs wall time"), "wall time [s]", rows.first().map_or("error", |r| r.error_measure.as_str()));
-    let front = pareto_front(rows);
-    for w in front.windows(2) {
-        let (a, b) = (rows[w[0]], rows[w[1]]);
-        cv.line(&f, at(&f, a.wall_seconds, a.error), at(&f, b.wall_seconds, b.error), FRONT, 2);
-    }
-    for (i, r) in rows.iter().enumerate() {
-        if r.error.is_finite() && r.error > 0.0 {
-            let p = at(&f, r.wall_seconds, r.error);
-            cv.marker(p, if front.contains(&i) { 4 } else { 3 }, color(&r.backend));
-        }
-    }
-    // The front's runs are numbered beside their markers and named in the legend (the
-    // table names every run; names beside close markers would pile up).
-    let lx = W - 280;
-    for (k, &i) in front.iter().enumerate() {
-        let r = rows[i];
-        let p = at(&f, r.wall_seconds, r.error);
-        cv.text(p.0 as usize + 6, p.1 as usize + 5, &format!("{}", k + 1), BLACK);
-        cv.text(lx - 4, 150 + 14 * k, &format!("{} {} {} n{}", k + 1, r.variant, r.backend, r.across), BLACK);
-    }
-    cv.marker((lx as f64, 90.0), 4, GPU);
-    cv.text(lx + 10, 86, "gpu", BLACK);
-    cv.marker((lx as f64, 110.0), 4, CPU);
-    cv.text(lx + 10, 106, "cpu", BLACK);
-    cv.rect(lx - 4, 129, lx + 6, 131, FRONT);
-    cv.text(lx + 10, 126, "Pareto front", BLACK);
-    cv.save(path)
+    let (study, measure) = names(rows);
+    let x = LogAxis::of(rows.iter().map(|r| r.wall_seconds));
+    let y = LogAxis::of(rows.iter().map(|r| r.error));
+    let front: Vec<usize> =
+        pareto_front(rows).into_iter().filter(|&i| positive(rows[i].wall_seconds, rows[i].error)).collect();
+    let canvas = chart::paint(W, H, "the bench's Pareto plot", |root| {
+        let (plot, side) = root.split_horizontally(W as u32 - LEGEND_W);
+        let mut chart = axes(&plot, &format!("{study}: error vs wall time"), (&x, &y), ("wall time [s]", measure))?;
+        chart.draw_series(LineSeries::new(
+            front.iter().map(|&i| (rows[i].wall_seconds, rows[i].error)),
+            FRONT.stroke_width(2),
+        ))?;
+        chart.draw_series(rows.iter().enumerate().filter(|(_, r)| positive(r.wall_seconds, r.error)).map(
+            |(i, r)| {
+                Circle::new(
+                    (r.wall_seconds, r.error),
+                    if front.contains(&i) { 5 } else { 4 },
+                    color(&r.backend).filled(),
+                )
+            },
+        ))?;
+        let number_style = chart::text(14.0, INK);
+        chart.draw_series(front.iter().enumerate().map(|(k, &i)| {
+            EmptyElement::at((rows[i].wall_seconds, rows[i].error))
+                + Text::new(format!("{}", k + 1), (7, 2), number_style.clone())
+        }))?;
+        let mut entries = vec![
+            (Swatch::Marker(GPU), "gpu".to_string()),
+            (Swatch::Marker(CPU), "cpu".to_string()),
+            (Swatch::Line(FRONT), "Pareto front:".to_string()),
+        ];
+        entries.extend(front.iter().enumerate().map(|(k, &i)| {
+            let r = rows[i];
+            (Swatch::Nothing, format!("{} {} {} n{}", k + 1, r.variant, r.backend, r.across))
+        }));
+        legend(&side, &entries)
+    })?;
+    canvas.save(path)
 }
 
 /// Error against spacing for the base series, one line per backend, with its fitted order.
 pub fn convergence(rows: &[&RunResult], path: &Path) -> Result<()> {
+    let (study, measure) = names(rows);
     let series: Vec<&&RunResult> = rows.iter().filter(|r| r.series).collect();
-    let xs: Vec<f64> = series.iter().map(|r| r.spacing).collect();
-    let ys: Vec<f64> = series.iter().map(|r| r.error).collect();
-    let f = frame_for(&xs, &ys);
-    let mut cv = Canvas::new(W, H);
-    let study = rows.first().map_or("", |r| r.study.as_str());
-    axes(&mut cv, &f, &format!("{study}: error vs particle spacing"), "particle spacing dx [m]", rows.first().map_or("error", |r| r.error_measure.as_str()));
-    let mut ly = 90;
-    let lx = W - 280;
-    for b in ["gpu", "cpu"] {
-        let mut pts: Vec<(f64, f64)> = series.iter().filter(|r| r.backend == b).map(|r| (r.spacing, r.error)).collect();
-        if pts.is_empty() {
-            continue;
+    let x = LogAxis::of(series.iter().map(|r| r.spacing));
+    let y = LogAxis::of(series.iter().map(|r| r.error));
+    let canvas = chart::paint(W, H, "the bench's convergence plot", |root| {
+        let (plot, side) = root.split_horizontally(W as u32 - LEGEND_W);
+        let mut chart = axes(
+            &plot,
+            &format!("{study}: error vs particle spacing"),
+            (&x, &y),
+            ("particle spacing dx [m]", measure),
+        )?;
+        let mut entries = Vec::new();
+        for b in ["gpu", "cpu"] {
+            let mut pts: Vec<(f64, f64)> =
+                series.iter().filter(|r| r.backend == b).map(|r| (r.spacing, r.error)).collect();
+            if pts.is_empty() {
+                continue;
+            }
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let order = convergence_order(&pts).map_or("n/a".to_string(), |p| format!("{p:.2}"));
+            pts.retain(|&(x, y)| positive(x, y));
+            // The GPU's line and markers are drawn wider, so where both backends agree (they
+            // should, to f32 rounding) both stay visible.
+            let (width, radius) = if b == "gpu" { (5, 7) } else { (2, 4) };
+            chart.draw_series(LineSeries::new(pts.iter().copied(), color(b).stroke_width(width)))?;
+            chart.draw_series(pts.iter().map(|&p| Circle::new(p, radius, color(b).filled())))?;
+            entries.push((Swatch::Marker(color(b)), format!("{b}: order {order}")));
         }
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        // The GPU's line and markers are drawn wider, so where both backends agree (they
-        // should, to f32 rounding) both stay visible.
-        let (thick, r) = if b == "gpu" { (5, 6) } else { (2, 3) };
-        for w in pts.windows(2) {
-            cv.line(&f, at(&f, w[0].0, w[0].1), at(&f, w[1].0, w[1].1), color(b), thick);
-        }
-        for &(x, y) in &pts {
-            cv.marker(at(&f, x, y), r, color(b));
-        }
-        let order = convergence_order(&pts).map_or("n/a".to_string(), |p| format!("{p:.2}"));
-        cv.marker((lx as f64, ly as f64), 4, color(b));
-        cv.text(lx + 10, ly - 4, &format!("{b}: order {order}"), BLACK);
-        ly += 20;
-    }
-    cv.save(path)
+        legend(&side, &entries)
+    })?;
+    canvas.save(path)
 }

@@ -29,6 +29,7 @@ pub use compare::{CurveResult, Sample};
 pub use curves::LogCurves;
 pub use format::{Curve, Golden, MadeOn, SceneId, Tolerance};
 
+use crate::draw::number::sig;
 use crate::{Error, Result};
 
 /// Arguments of `powder golden`.
@@ -267,8 +268,8 @@ pub fn run_golden(args: &GoldenArgs) -> Result<()> {
         golden.scene.fluid_particles,
         golden.curves.len(),
         golden.t.len(),
-        report::fmt_g(golden.t[0]),
-        report::fmt_g(golden.t[golden.t.len() - 1]),
+        sig(golden.t[0], 6),
+        sig(golden.t[golden.t.len() - 1], 6),
         golden.made_on.backend,
         golden.made_on.precision,
         names.join(", ")
@@ -360,8 +361,8 @@ pub fn check(
     if !covers(g0) {
         return Err(Error::Input(format!(
             "{lshown} starts at t = {} s, after the golden's first sample at t = {} s",
-            report::fmt_g(l0),
-            report::fmt_g(g0)
+            sig(l0, 6),
+            sig(g0, 6)
         )));
     }
     if !covers(g1) {
@@ -376,9 +377,9 @@ pub fn check(
                 return Err(Error::Input(format!(
                     "{lshown} {how} at t = {} s, but golden {gshown} goes to t = {} s: run the \
                      scene at least that long (--until {})",
-                    report::fmt_g(l1),
-                    report::fmt_g(g1),
-                    report::fmt_g(g1)
+                    sig(l1, 6),
+                    sig(g1, 6),
+                    sig(g1, 6)
                 )));
             }
         }

@@ -10,42 +10,16 @@ use super::compare::{CurveResult, Sample};
 use super::curves::LogCurves;
 use super::format::Golden;
 use super::{Outcome, scene};
+use crate::draw::number::sig;
 use crate::{Error, Result};
 
-/// A number in the shortest of fixed or exponent form, 6 significant digits.
-pub fn fmt_g(x: f64) -> String {
-    if x == 0.0 {
-        return "0".into();
-    }
-    if !x.is_finite() {
-        return format!("{x}");
-    }
-    let trim = |m: String| {
-        if m.contains('.') {
-            m.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            m
-        }
-    };
-    let e = x.abs().log10().floor() as i32;
-    if !(-4..6).contains(&e) {
-        let s = format!("{x:.5e}");
-        match s.split_once('e') {
-            Some((m, exp)) => format!("{}e{exp}", trim(m.to_string())),
-            None => s,
-        }
-    } else {
-        trim(format!("{x:.*}", (5 - e).max(0) as usize))
-    }
-}
-
-/// x rounded to `sig` significant digits.
-fn float_sig(x: f64, sig: i32) -> f64 {
+/// x rounded to `digits` significant digits.
+fn float_sig(x: f64, digits: i32) -> f64 {
     if x == 0.0 || !x.is_finite() {
         return x;
     }
     let e = x.abs().log10().floor() as i32;
-    let scale = 10f64.powi(sig - 1 - e);
+    let scale = 10f64.powi(digits - 1 - e);
     (x * scale).round() / scale
 }
 
@@ -133,7 +107,7 @@ fn s<'a>(v: &'a Value, k: &str) -> &'a str {
 
 fn f(v: &Value) -> String {
     match v.as_f64() {
-        Some(x) => fmt_g(x),
+        Some(x) => sig(x, 6),
         None => match v {
             Value::Null => "-".into(),
             other => other.to_string(),
@@ -146,11 +120,11 @@ fn dev(sample: &Value) -> String {
     match sample["relative_deviation"].as_f64() {
         Some(r) => {
             let p = 100.0 * r;
-            let body = fmt_g(float_sig(p.abs(), 3));
+            let body = sig(float_sig(p.abs(), 3), 6);
             format!("{}{body} %", if p < 0.0 { "-" } else { "+" })
         }
         None => match sample["deviation"].as_f64() {
-            Some(d) => format!("{}{}", if d >= 0.0 { "+" } else { "" }, fmt_g(d)),
+            Some(d) => format!("{}{}", if d >= 0.0 { "+" } else { "" }, sig(d, 6)),
             None => "-".into(),
         },
     }
@@ -336,9 +310,9 @@ pub fn failure_line(o: &Outcome) -> String {
             line.push_str(&format!(
                 " ({} first at t = {} s: {} vs expected {})",
                 c.name,
-                fmt_g(s.t),
-                fmt_g(s.value),
-                fmt_g(s.expected)
+                sig(s.t, 6),
+                sig(s.value, 6),
+                sig(s.expected, 6)
             ));
         }
     }
@@ -348,7 +322,7 @@ pub fn failure_line(o: &Outcome) -> String {
         }
         line.push_str(&format!(
             "the run diverged at t = {} s before the golden's end ({reason})",
-            fmt_g(*t)
+            sig(*t, 6)
         ));
     }
     line
@@ -361,20 +335,5 @@ pub fn write_stdout(body: &str) -> Result<()> {
         Ok(()) => Ok(()),
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
         Err(e) => Err(Error::Io(format!("cannot write to stdout: {e}"))),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::fmt_g;
-
-    #[test]
-    fn g_formats() {
-        assert_eq!(fmt_g(0.0), "0");
-        assert_eq!(fmt_g(0.0025), "0.0025");
-        assert_eq!(fmt_g(1.23456789), "1.23457");
-        assert_eq!(fmt_g(1.0e-7), "1e-7");
-        assert_eq!(fmt_g(-2.5e8), "-2.5e8");
-        assert_eq!(fmt_g(0.132521), "0.132521");
     }
 }

@@ -4,7 +4,7 @@ use super::progress::Bar;
 use super::{BackendKind, SimulateArgs};
 use crate::record::{LogWriter, WriterOptions};
 use crate::render::Field;
-use crate::render::colormap::Range;
+use crate::draw::colormap::Range;
 use crate::replay::viewer::{self, Coloring, LiveTap, Sink, Viewer};
 use crate::scene::{self, Formulation, resolve::Overrides};
 use crate::solver::{Backend, BackendInfo, cpu::CpuSolver, driver, gpu::GpuContext, gpu::GpuSolver, thesis::ThesisSolver};

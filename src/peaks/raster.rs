@@ -2,8 +2,8 @@
 //! ESRI ASCII grids with the terrain's own georeference (so GIS tools and AvaFrame's
 //! comparisons overlay them on the DEM) and drawn as PNG maps.
 
-use crate::check::plot::Canvas;
-use crate::render::colormap::viridis;
+use crate::draw::Canvas;
+use crate::draw::colormap::viridis;
 use crate::scene::terrain::Dem;
 use crate::Result;
 use std::path::Path;

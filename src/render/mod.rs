@@ -15,24 +15,25 @@
 //! is deterministic; so the same log on the same adapter gives the same bytes.
 
 pub mod camera;
-pub mod colormap;
 mod gpu;
 
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
-use crate::check::plot::Canvas;
-use crate::check::report::fmt_g;
+use crate::draw::Canvas;
+use crate::draw::colormap::{self, Range, Rgb};
+use crate::draw::number::sig;
 use crate::record::{LogReader, METADATA_RUN, ParticleFrame};
 use crate::solver::gpu::GpuContext;
 use crate::{Error, Result};
 use camera::{Bounds, Camera, View};
-use colormap::{Range, Rgb};
 pub use gpu::Instance;
 
 const BACKGROUND: Rgb = [250, 250, 250];
 const TEXT: Rgb = [35, 35, 35];
+/// Significant digits of the colour bar's labels (and of the range `render` prints).
+const LABEL_DIGITS: usize = 4;
 const BOUNDARY: [u8; 4] = [120, 120, 120, 110];
 /// Most frames one GIF may hold.
 const MAX_GIF_FRAMES: usize = 2000;
@@ -254,7 +255,7 @@ impl Picture {
 
     /// Writes an 8-bit RGB PNG.
     pub fn save_png(&self, path: &Path) -> Result<()> {
-        Canvas { w: self.width, h: self.height, px: self.rgb.clone() }.save(path)
+        Canvas::from_rgb(self.width, self.height, self.rgb.clone()).save(path)
     }
 }
 
@@ -291,8 +292,8 @@ impl Renderer {
     ) -> Result<Picture> {
         let scale = if height >= 1000 { 2 } else { 1 };
         let big = if height >= 400 { 2 } else { 1 };
-        let (lo, hi) = (fmt_label(style.range.lo), fmt_label(style.range.hi));
-        let mid = fmt_label(0.5 * (style.range.lo + style.range.hi));
+        let (lo, hi) = (sig(style.range.lo, LABEL_DIGITS), sig(style.range.hi, LABEL_DIGITS));
+        let mid = sig(0.5 * (style.range.lo + style.range.hi), LABEL_DIGITS);
         let label_w = 8 * scale * lo.len().max(hi.len()).max(mid.len());
         let bar_w = 14 * scale;
         let panel = (12 + bar_w + 8 + label_w + 12).max(8 * scale * style.field.label().len() + 16);
@@ -346,15 +347,6 @@ impl Renderer {
         cv.text_scaled(12, 10, &format!("t = {} s", fmt_time(frame.t)), TEXT, big);
         cv.text_scaled(12, 14 + 8 * big, &format!("step {}, {} particles", frame.step, frame.len()), TEXT, scale);
         Ok(Picture { width, height, rgb: cv.px, bar: [bx0, by0, bx1, by1], scene: [0, header, scene_w, height] })
-    }
-}
-
-/// A colour bar label: the value to 4 significant digits, in the shorter of fixed and
-/// exponent form.
-fn fmt_label(x: f64) -> String {
-    match format!("{x:.3e}").parse::<f64>() {
-        Ok(r) if x.is_finite() => fmt_g(r),
-        _ => fmt_g(x),
     }
 }
 
@@ -421,8 +413,8 @@ pub fn nearest_frame(times: &[f64], t: f64, flag: &str, log: &Path) -> Result<us
         return Err(Error::input(format!(
             "{flag} {t}: outside the particle frames of {} (t = {} to {} s, {} frames); pick a time in that range",
             log.display(),
-            fmt_g(first),
-            fmt_g(last),
+            sig(first, 6),
+            sig(last, 6),
             times.len()
         )));
     }
@@ -636,8 +628,8 @@ pub fn run(a: &RenderArgs) -> Result<()> {
             "wrote {}: {what}, {width}x{height}, {} {} to {}, {:.2} s on {}",
             a.output.display(),
             field.label(),
-            fmt_label(range.lo),
-            fmt_label(range.hi),
+            sig(range.lo, LABEL_DIGITS),
+            sig(range.hi, LABEL_DIGITS),
             started.elapsed().as_secs_f64(),
             renderer.describe()
         );
@@ -646,7 +638,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         Format::Png => {
             let pic = renderer.render(&first, boundary.as_ref(), &spec, &style, width, height)?;
             pic.save_png(&a.output)?;
-            summary(format!("frame at t = {} s", fmt_g(first.t)));
+            summary(format!("frame at t = {} s", sig(first.t, 6)));
             Ok(())
         }
         Format::Gif => {
@@ -676,7 +668,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
             }
             enc.into_inner().map_err(|e| err(e.to_string()))?;
             let (t0, t1) = (times[picks[0]], times[picks[picks.len() - 1]]);
-            summary(format!("{} frames from t = {} to {} s", picks.len(), fmt_g(t0), fmt_g(t1)));
+            summary(format!("{} frames from t = {} to {} s", picks.len(), sig(t0, 6), sig(t1, 6)));
             Ok(())
         }
     }
@@ -709,13 +701,5 @@ mod tests {
         assert!(parse_size("0x5").is_err());
         assert_eq!(parse_range("-1:2.5").unwrap(), Range { lo: -1.0, hi: 2.5 });
         assert!(parse_range("2:1").is_err());
-    }
-
-    #[test]
-    fn labels_have_four_digits() {
-        assert_eq!(fmt_label(0.879947), "0.8799");
-        assert_eq!(fmt_label(1012.345), "1012");
-        assert_eq!(fmt_label(-2.5e-7), "-2.5e-7");
-        assert_eq!(fmt_label(0.0), "0");
     }
 }

@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use crate::record::{LogMessage, LogReader, METADATA_RUN, Topics};
 use crate::render::Field;
-use crate::render::colormap::Range;
+use crate::draw::colormap::Range;
 use crate::{Error, Result};
 use viewer::{Coloring, DEFAULT_URL, Sink, Viewer};
 

@@ -29,7 +29,8 @@ use rerun::{AnyValues, Color, Mesh3D, Points3D, RecordingStream, RecordingStream
 
 use crate::record::ParticleFrame;
 use crate::render::Field;
-use crate::render::colormap::Range;
+use crate::draw::colormap::Range;
+use crate::draw::number::sig;
 use crate::solver::Diagnostics;
 use crate::{Error, Result};
 
@@ -323,8 +324,8 @@ impl Viewer {
             "**Colour: {}**, viridis: dark purple = **{}**, yellow = **{}**, the range {how}.\n\n\
              Hover a particle for its density, pressure, phi, speed, id and phase.\n",
             self.coloring.field.label(),
-            fmt(range.lo),
-            fmt(range.hi)
+            sig(range.lo, 6),
+            sig(range.hi, 6)
         );
         let doc = TextDocument::from_markdown(md);
         let r = if self.coloring.range.is_some() { self.rec.log_static("legend", &doc) } else { self.rec.log("legend", &doc) };
@@ -340,10 +341,6 @@ impl Viewer {
         drop(self.rec);
         Ok(())
     }
-}
-
-fn fmt(x: f64) -> String {
-    if x != 0.0 && (x.abs() < 1e-3 || x.abs() >= 1e5) { format!("{x:.4e}") } else { format!("{x:.6}").trim_end_matches('0').trim_end_matches('.').to_string() }
 }
 
 /// Rerun's view coordinates (right-handed) whose up is the domain axis nearest `up`.

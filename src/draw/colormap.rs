@@ -1,4 +1,5 @@
-//! The perceptual colormap `powder render` colours particles with.
+//! The perceptual colormap particles and maps are coloured with (`powder render`, `peaks`,
+//! `replay` and the live `simulate` views).
 //!
 //! Viridis (Stefan van der Walt, Nathaniel Smith and Eric Firing, 2015), the matplotlib
 //! default: perceptually uniform, readable in grey scale and by the common forms of colour
