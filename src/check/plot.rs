@@ -34,6 +34,12 @@ const ROW: usize = 250;
 const ROW_TITLE: u32 = 24;
 /// Where the values panel ends and the deviation panel begins.
 const SPLIT: u32 = 680;
+/// Room for the value labels left of each panel, in pixels.
+const VALUE_LABELS: u32 = 96;
+const DEVIATION_LABELS: u32 = 45;
+/// Room around each panel's axes: left of the labels, right of the plot.
+const MARGIN_LEFT: u32 = 10;
+const MARGIN_RIGHT: u32 = 24;
 /// The height of tick labels, axis names and the legend's text, in pixels.
 const LABEL_SIZE: f64 = 13.0;
 
@@ -111,7 +117,8 @@ fn row(area: &Area, c: &CurveResult) -> Painted {
     let caption = "deviation / band half-width";
     let caption_style = chart::text(LABEL_SIZE, INK);
     let caption_w = strip.estimate_text_size(caption, &caption_style)?.0 as i32;
-    let right_mid = SPLIT as i32 + 45 + (WIDTH as i32 - SPLIT as i32 - 45) / 2;
+    // Centred over the deviation panel's plot.
+    let right_mid = ((SPLIT + MARGIN_LEFT + DEVIATION_LABELS) as i32 + WIDTH as i32 - MARGIN_RIGHT as i32) / 2;
     strip.draw_text(caption, &caption_style, (right_mid - caption_w / 2, 7))?;
     if n == 0 {
         return Ok(());
@@ -133,8 +140,8 @@ fn panel<'a, 'b>(
     y_label_area: u32,
 ) -> std::result::Result<Panel<'a, 'b>, Box<dyn std::error::Error>> {
     let mut chart = ChartBuilder::on(area)
-        .margin_left(10)
-        .margin_right(24)
+        .margin_left(MARGIN_LEFT)
+        .margin_right(MARGIN_RIGHT)
         .margin_top(6)
         .margin_bottom(4)
         .x_label_area_size(38)
@@ -165,7 +172,7 @@ fn values(area: &Area, c: &CurveResult, (t0, t1): (f64, f64)) -> Painted {
     }
     let pad = if hi > lo { 0.06 * (hi - lo) } else { (hi.abs() * 1e-6).max(1e-300) };
     let (v0, v1) = (lo - pad, hi + pad);
-    let mut chart = panel(area, &LinearAxis::new(t0, t1, 6), &LinearAxis::new(v0, v1, 6), 96)?;
+    let mut chart = panel(area, &LinearAxis::new(t0, t1, 6), &LinearAxis::new(v0, v1, 6), VALUE_LABELS)?;
     // The band as one polygon: along the upper edge, back along the lower one.
     let clamp = |v: f64| v.clamp(v0, v1);
     let edge: Vec<(f64, f64)> = c
@@ -184,7 +191,7 @@ fn values(area: &Area, c: &CurveResult, (t0, t1): (f64, f64)) -> Painted {
 fn deviation(area: &Area, c: &CurveResult, (t0, t1): (f64, f64)) -> Painted {
     let largest = c.samples.iter().map(|s| s.band_units().abs()).filter(|u| u.is_finite()).fold(0.0f64, f64::max);
     let lim = (largest * 1.1).clamp(1.5, 20.0);
-    let mut chart = panel(area, &LinearAxis::new(t0, t1, 6), &LinearAxis::new(-lim, lim, 6), 45)?;
+    let mut chart = panel(area, &LinearAxis::new(t0, t1, 6), &LinearAxis::new(-lim, lim, 6), DEVIATION_LABELS)?;
     chart.draw_series(std::iter::once(Rectangle::new([(t0, -1.0), (t1, 1.0)], BAND.filled())))?;
     points(&mut chart, c, |s| {
         let u = s.band_units();

@@ -2,9 +2,9 @@
 
 use super::progress::Bar;
 use super::{BackendKind, SimulateArgs};
+use crate::draw::colormap::Range;
 use crate::record::{LogWriter, WriterOptions};
 use crate::render::Field;
-use crate::draw::colormap::Range;
 use crate::replay::viewer::{self, Coloring, LiveTap, Sink, Viewer};
 use crate::scene::{self, Formulation, resolve::Overrides};
 use crate::solver::{Backend, BackendInfo, cpu::CpuSolver, driver, gpu::GpuContext, gpu::GpuSolver, thesis::ThesisSolver};

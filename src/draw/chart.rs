@@ -33,15 +33,15 @@ pub fn text(size: f64, color: RGBColor) -> TextStyle<'static> {
     (SANS, size).into_font().color(&color)
 }
 
-/// A white `width` x `height` canvas with `paint` drawn on it by plotters; `what` names the
+/// A white `width` x `height` canvas with `plot` drawn on it by plotters; `what` names the
 /// plot in the error message.
-pub fn paint(width: usize, height: usize, what: &str, paint: impl FnOnce(&Area) -> Painted) -> Result<Canvas> {
+pub fn paint(width: usize, height: usize, what: &str, plot: impl FnOnce(&Area) -> Painted) -> Result<Canvas> {
     register_font()?;
     let failed = |e: Box<dyn std::error::Error>| Error::Internal(format!("cannot draw {what}: {e}"));
     let mut px = vec![255u8; 3 * width * height];
     {
         let root = BitMapBackend::with_buffer(&mut px, (width as u32, height as u32)).into_drawing_area();
-        paint(&root).map_err(failed)?;
+        plot(&root).map_err(failed)?;
         root.present().map_err(|e| failed(e.into()))?;
     }
     Ok(Canvas::from_rgb(width, height, px))

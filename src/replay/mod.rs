@@ -11,9 +11,9 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::time::Instant;
 
+use crate::draw::colormap::Range;
 use crate::record::{LogMessage, LogReader, METADATA_RUN, Topics};
 use crate::render::Field;
-use crate::draw::colormap::Range;
 use crate::{Error, Result};
 use viewer::{Coloring, DEFAULT_URL, Sink, Viewer};
 

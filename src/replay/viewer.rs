@@ -27,10 +27,10 @@ use rerun::blueprint::{
 use rerun::external::arrow::array::{ArrayRef, Float32Array, UInt8Array, UInt32Array};
 use rerun::{AnyValues, Color, Mesh3D, Points3D, RecordingStream, RecordingStreamBuilder, Scalars, TextDocument};
 
-use crate::record::ParticleFrame;
-use crate::render::Field;
 use crate::draw::colormap::Range;
 use crate::draw::number::sig;
+use crate::record::ParticleFrame;
+use crate::render::Field;
 use crate::solver::Diagnostics;
 use crate::{Error, Result};
 
