@@ -27,6 +27,7 @@ pub mod bench;
 pub mod check;
 pub mod cli;
 pub mod device;
+pub mod draw;
 pub mod error;
 pub mod inspect;
 pub mod memory;

@@ -6,8 +6,9 @@ mod common;
 
 use powder::record::{LogWriter, ParticleFrame};
 use powder::render::camera::Bounds;
-use powder::render::colormap::{Range, viridis};
-use powder::render::{CameraSpec, Field, Picture, Renderer, Style, background};
+use powder::draw::colormap::{Range, viridis};
+use powder::record::Field;
+use powder::render::{CameraSpec, Picture, Renderer, Style, background};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 use std::process::{Command, Output};

@@ -47,7 +47,7 @@ impl Format {
 
 /// |v| of particle i, as render and replay compute it.
 fn speed(f: &ParticleFrame, i: usize) -> f32 {
-    crate::render::Field::Speed.value(f, i) as f32
+    crate::record::Field::Speed.value(f, i) as f32
 }
 
 /// The frame in `format`, as bytes.

@@ -16,12 +16,14 @@
 //! the small diagnostics chunks (see [`LogReader::diagnostics`]).
 
 pub mod diagnostics;
+pub mod field;
 pub mod foxglove;
 pub mod frame;
 pub mod reader;
 pub mod writer;
 
 pub use diagnostics::Diagnostics;
+pub use field::Field;
 pub use frame::{ParticleFrame, decode, encode};
 pub use reader::{ChannelInfo, Integrity, LogMessage, LogReader, ReadCost, Topics};
 pub use writer::{LogWriter, WriterOptions};

@@ -15,72 +15,28 @@
 //! is deterministic; so the same log on the same adapter gives the same bytes.
 
 pub mod camera;
-pub mod colormap;
 mod gpu;
 
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
-use crate::check::plot::Canvas;
-use crate::check::report::fmt_g;
-use crate::record::{LogReader, METADATA_RUN, ParticleFrame};
+use crate::draw::Canvas;
+use crate::draw::colormap::{self, Range, Rgb};
+use crate::draw::number::sig;
+use crate::record::{Field, LogReader, METADATA_RUN, ParticleFrame};
 use crate::device::GpuContext;
 use crate::{Error, Result};
 use camera::{Bounds, Camera, View};
-use colormap::{Range, Rgb};
 pub use gpu::Instance;
 
 const BACKGROUND: Rgb = [250, 250, 250];
 const TEXT: Rgb = [35, 35, 35];
+/// Significant digits of the colour bar's labels (and of the range `render` prints).
+const LABEL_DIGITS: usize = 4;
 const BOUNDARY: [u8; 4] = [120, 120, 120, 110];
 /// Most frames one GIF may hold.
 const MAX_GIF_FRAMES: usize = 2000;
-
-/// The particle field that sets the colour.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Field {
-    /// Snow volume fraction [-].
-    Phi,
-    /// Density [kg/m^3].
-    Density,
-    /// Pressure [Pa].
-    Pressure,
-    /// Speed |v| [m/s].
-    Speed,
-}
-
-impl Field {
-    pub const ALL: [Field; 4] = [Field::Phi, Field::Density, Field::Pressure, Field::Speed];
-
-    /// Name and unit, as the colour bar shows them.
-    pub fn label(self) -> &'static str {
-        match self {
-            Field::Phi => "phi [-]",
-            Field::Density => "density [kg/m3]",
-            Field::Pressure => "pressure [Pa]",
-            Field::Speed => "speed [m/s]",
-        }
-    }
-
-    /// The field's value at particle `i` of `f`.
-    pub fn value(self, f: &ParticleFrame, i: usize) -> f64 {
-        match self {
-            Field::Phi => f.phi[i] as f64,
-            Field::Density => f.density[i] as f64,
-            Field::Pressure => f.pressure[i] as f64,
-            Field::Speed => {
-                let v = f.velocity[i];
-                ((v[0] as f64).powi(2) + (v[1] as f64).powi(2) + (v[2] as f64).powi(2)).sqrt()
-            }
-        }
-    }
-
-    /// The field's range over `f` (`None` for an empty frame or no finite values).
-    pub fn range(self, f: &ParticleFrame) -> Option<Range> {
-        Range::of((0..f.len()).map(|i| self.value(f, i)))
-    }
-}
 
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Formats, chosen by the extension of -o: .png a single frame (--at T), \
@@ -254,7 +210,7 @@ impl Picture {
 
     /// Writes an 8-bit RGB PNG.
     pub fn save_png(&self, path: &Path) -> Result<()> {
-        Canvas { w: self.width, h: self.height, px: self.rgb.clone() }.save(path)
+        Canvas::from_rgb(self.width, self.height, self.rgb.clone()).save(path)
     }
 }
 
@@ -291,8 +247,8 @@ impl Renderer {
     ) -> Result<Picture> {
         let scale = if height >= 1000 { 2 } else { 1 };
         let big = if height >= 400 { 2 } else { 1 };
-        let (lo, hi) = (fmt_label(style.range.lo), fmt_label(style.range.hi));
-        let mid = fmt_label(0.5 * (style.range.lo + style.range.hi));
+        let (lo, hi) = (sig(style.range.lo, LABEL_DIGITS), sig(style.range.hi, LABEL_DIGITS));
+        let mid = sig(0.5 * (style.range.lo + style.range.hi), LABEL_DIGITS);
         let label_w = 8 * scale * lo.len().max(hi.len()).max(mid.len());
         let bar_w = 14 * scale;
         let panel = (12 + bar_w + 8 + label_w + 12).max(8 * scale * style.field.label().len() + 16);
@@ -346,15 +302,6 @@ impl Renderer {
         cv.text_scaled(12, 10, &format!("t = {} s", fmt_time(frame.t)), TEXT, big);
         cv.text_scaled(12, 14 + 8 * big, &format!("step {}, {} particles", frame.step, frame.len()), TEXT, scale);
         Ok(Picture { width, height, rgb: cv.px, bar: [bx0, by0, bx1, by1], scene: [0, header, scene_w, height] })
-    }
-}
-
-/// A colour bar label: the value to 4 significant digits, in the shorter of fixed and
-/// exponent form.
-fn fmt_label(x: f64) -> String {
-    match format!("{x:.3e}").parse::<f64>() {
-        Ok(r) if x.is_finite() => fmt_g(r),
-        _ => fmt_g(x),
     }
 }
 
@@ -421,8 +368,8 @@ pub fn nearest_frame(times: &[f64], t: f64, flag: &str, log: &Path) -> Result<us
         return Err(Error::input(format!(
             "{flag} {t}: outside the particle frames of {} (t = {} to {} s, {} frames); pick a time in that range",
             log.display(),
-            fmt_g(first),
-            fmt_g(last),
+            sig(first, 6),
+            sig(last, 6),
             times.len()
         )));
     }
@@ -458,16 +405,6 @@ fn parse_size(s: &str) -> Result<(usize, usize)> {
     Ok((w, h))
 }
 
-pub fn parse_range(s: &str) -> Result<Range> {
-    let bad = || Error::input(format!("--range {s}: give LO:HI with LO < HI, e.g. 0:2.5"));
-    let (lo, hi) = s.split_once(':').ok_or_else(bad)?;
-    let (lo, hi): (f64, f64) = (lo.trim().parse().map_err(|_| bad())?, hi.trim().parse().map_err(|_| bad())?);
-    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-        return Err(bad());
-    }
-    Ok(Range { lo, hi })
-}
-
 /// Particle spacing of the run: the resolved scene's `params.dx`, else the `powder.run`
 /// metadata, else an estimate from the first frame's bounding box.
 fn spacing(log: &LogReader, resolved: Option<&serde_json::Value>, first: &ParticleFrame) -> f64 {
@@ -501,7 +438,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         }
     };
     let (width, height) = parse_size(&a.size)?;
-    let fixed_range = a.range.as_deref().map(parse_range).transpose()?;
+    let fixed_range = a.range.as_deref().map(Range::parse).transpose()?;
     crate::output::claim(&a.output, a.force, "-o", &[&a.log])?;
     if format == Format::Png && a.at.is_none() {
         return Err(Error::input(format!(
@@ -636,8 +573,8 @@ pub fn run(a: &RenderArgs) -> Result<()> {
             "wrote {}: {what}, {width}x{height}, {} {} to {}, {:.2} s on {}",
             a.output.display(),
             field.label(),
-            fmt_label(range.lo),
-            fmt_label(range.hi),
+            sig(range.lo, LABEL_DIGITS),
+            sig(range.hi, LABEL_DIGITS),
             started.elapsed().as_secs_f64(),
             renderer.describe()
         );
@@ -646,7 +583,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         Format::Png => {
             let pic = renderer.render(&first, boundary.as_ref(), &spec, &style, width, height)?;
             pic.save_png(&a.output)?;
-            summary(format!("frame at t = {} s", fmt_g(first.t)));
+            summary(format!("frame at t = {} s", sig(first.t, 6)));
             Ok(())
         }
         Format::Gif => {
@@ -676,7 +613,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
             }
             enc.into_inner().map_err(|e| err(e.to_string()))?;
             let (t0, t1) = (times[picks[0]], times[picks[picks.len() - 1]]);
-            summary(format!("{} frames from t = {} to {} s", picks.len(), fmt_g(t0), fmt_g(t1)));
+            summary(format!("{} frames from t = {} to {} s", picks.len(), sig(t0, 6), sig(t1, 6)));
             Ok(())
         }
     }
@@ -703,19 +640,9 @@ mod tests {
     }
 
     #[test]
-    fn sizes_and_ranges_parse() {
+    fn sizes_parse() {
         assert_eq!(parse_size("960x540").unwrap(), (960, 540));
         assert!(parse_size("960").is_err());
         assert!(parse_size("0x5").is_err());
-        assert_eq!(parse_range("-1:2.5").unwrap(), Range { lo: -1.0, hi: 2.5 });
-        assert!(parse_range("2:1").is_err());
-    }
-
-    #[test]
-    fn labels_have_four_digits() {
-        assert_eq!(fmt_label(0.879947), "0.8799");
-        assert_eq!(fmt_label(1012.345), "1012");
-        assert_eq!(fmt_label(-2.5e-7), "-2.5e-7");
-        assert_eq!(fmt_label(0.0), "0");
     }
 }

@@ -11,9 +11,9 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::time::Instant;
 
+use crate::draw::colormap::Range;
 use crate::record::{LogMessage, LogReader, METADATA_RUN, Topics};
-use crate::render::Field;
-use crate::render::colormap::Range;
+use crate::record::Field;
 use crate::{Error, Result};
 use viewer::{Coloring, DEFAULT_URL, Sink, Viewer};
 
@@ -127,7 +127,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
             Some((t0, t1))
         }
     };
-    let fixed_range = a.range.as_deref().map(crate::render::parse_range).transpose()?;
+    let fixed_range = a.range.as_deref().map(crate::draw::colormap::Range::parse).transpose()?;
     if let Some(p) = &a.save
         && p.extension().and_then(|e| e.to_str()) != Some("rrd")
     {

@@ -7,8 +7,8 @@ use std::time::Duration;
 
 use super::driver::Tap;
 use crate::record::{Diagnostics, ParticleFrame};
-use crate::render::Field;
-use crate::render::colormap::Range;
+use crate::record::Field;
+use crate::draw::colormap::Range;
 use crate::replay::viewer::{self, Coloring, Sink, Viewer};
 use crate::scene;
 use crate::{Error, Result};

@@ -1,4 +1,5 @@
-//! The perceptual colormap `powder render` colours particles with.
+//! The perceptual colormap particles and maps are coloured with (`powder render`, `peaks`,
+//! `replay` and the live `simulate` views).
 //!
 //! Viridis (Stefan van der Walt, Nathaniel Smith and Eric Firing, 2015), the matplotlib
 //! default: perceptually uniform, readable in grey scale and by the common forms of colour
@@ -47,6 +48,17 @@ pub struct Range {
 }
 
 impl Range {
+    /// A `--range LO:HI` option (render, replay): finite bounds with LO < HI.
+    pub fn parse(s: &str) -> crate::Result<Range> {
+        let bad = || crate::Error::input(format!("--range {s}: give LO:HI with LO < HI, e.g. 0:2.5"));
+        let (lo, hi) = s.split_once(':').ok_or_else(bad)?;
+        let (lo, hi): (f64, f64) = (lo.trim().parse().map_err(|_| bad())?, hi.trim().parse().map_err(|_| bad())?);
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(bad());
+        }
+        Ok(Range { lo, hi })
+    }
+
     /// The range of `values` (NaN and infinities ignored); `None` when none is finite.
     pub fn of(values: impl IntoIterator<Item = f64>) -> Option<Range> {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -80,6 +92,14 @@ impl Range {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ranges_parse() {
+        assert_eq!(Range::parse("-1:2.5").unwrap(), Range { lo: -1.0, hi: 2.5 });
+        assert!(Range::parse("2:1").is_err());
+        assert!(Range::parse("0:inf").is_err());
+        assert!(Range::parse("1").is_err());
+    }
 
     #[test]
     fn ends_and_clamping() {
