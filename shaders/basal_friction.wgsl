@@ -5,6 +5,12 @@
 // acc. The step's dt is clock.dt, or the last step's when a batch has reached its end
 // (the evaluation is then repeated at the same state and must give the same friction);
 // before the first step there is none.
+
+#import common
+#import kernel
+#import pressure_pair
+#import wall_cells
+
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> dens: array<vec4<f32>>;
@@ -25,24 +31,19 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let ci = cell_coord(xi);
     var push = vec3<f32>(0.0);
     var normal = vec3<f32>(0.0);
-    for (var oz = P.off_lo.z; oz <= P.off_hi.z; oz++) {
-        for (var oy = P.off_lo.y; oy <= P.off_hi.y; oy++) {
-            for (var ox = P.off_lo.x; ox <= P.off_hi.x; ox++) {
-                let c = neighbor_cell(ci, vec3<i32>(ox, oy, oz));
-                if (c < 0) { continue; }
-                let cu = u32(c);
-                for (var w = wall_cells[2u * cu]; w < wall_cells[2u * cu + 1u]; w++) {
-                    let d = separation(xi, wall_pos[w].xyz);
-                    let r2 = dot(d, d);
-                    if (r2 < P.support2 && r2 > 0.0) {
-                        let r = sqrt(r2);
-                        let e = d / r;
-                        let dw = kernel_dw(r);
-                        let s = wall[w];
-                        push += pressure_pair(dw, e, 1.0 / di.x, di.y, di.z, P.volume0, s.rho.x, s.vel_p.w);
-                        normal -= dw * e;
-                    }
-                }
+    for (var k = 0u; k < neighbor_cell_count(); k++) {
+        let c = neighbor_cell_at(ci, k);
+        let walls = wall_range(c);
+        for (var w = walls.x; w < walls.y; w++) {
+            let d = separation(xi, wall_pos[w].xyz);
+            let r2 = dot(d, d);
+            if (r2 < P.support2 && r2 > 0.0) {
+                let r = sqrt(r2);
+                let e = d / r;
+                let dw = kernel_dw(r);
+                let s = wall[w];
+                push += pressure_pair(dw, e, 1.0 / di.x, di.y, di.z, P.volume0, s.rho.x, s.vel_p.w);
+                normal -= dw * e;
             }
         }
     }

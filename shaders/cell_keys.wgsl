@@ -1,4 +1,8 @@
 // Cell key of every fluid particle (mirrors Grid::key in src/model/params.rs).
+
+#import common
+#import grid
+
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> keys: array<u32>;
 

@@ -1,6 +1,9 @@
 // Start/end of every occupied cell in the sorted key array (mirrors cell_ranges in
 // src/solver/cpu/neighbors.rs). The table is cleared before this pass; each cell boundary
 // is written by exactly one invocation, so no atomics are needed.
+
+#import common
+
 @group(0) @binding(1) var<storage, read> sorted_keys: array<u32>;
 @group(0) @binding(2) var<storage, read_write> cells: array<u32>; // [2c] = start, [2c + 1] = end
 

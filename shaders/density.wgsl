@@ -1,6 +1,12 @@
 // Number-density summation and Tait pressure (mirrors src/solver/cpu/density.rs):
 // sigma_i = sum_j W_ij over fluid and wall neighbours, rho_i = m_i sigma_i, V_i = 1/sigma_i,
 // p_i from the Tait law at the particle's own rest density rho(phi_i).
+
+#import common
+#import kernel
+#import fluid_cells
+#import wall_cells
+
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> cells: array<u32>;
 @group(0) @binding(3) var<storage, read> wall_pos: array<vec4<f32>>;
@@ -16,23 +22,19 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let xi = pos[i].xyz;
     let ci = cell_coord(xi);
     var sum = 0.0;
-    for (var oz = P.off_lo.z; oz <= P.off_hi.z; oz++) {
-        for (var oy = P.off_lo.y; oy <= P.off_hi.y; oy++) {
-            for (var ox = P.off_lo.x; ox <= P.off_hi.x; ox++) {
-                let c = neighbor_cell(ci, vec3<i32>(ox, oy, oz));
-                if (c < 0) { continue; }
-                let cu = u32(c);
-                for (var j = cells[2u * cu]; j < cells[2u * cu + 1u]; j++) {
-                    let d = separation(xi, pos[j].xyz);
-                    let r2 = dot(d, d);
-                    if (r2 < P.support2) { sum += kernel_w(sqrt(r2)); }
-                }
-                for (var j = wall_cells[2u * cu]; j < wall_cells[2u * cu + 1u]; j++) {
-                    let d = separation(xi, wall_pos[j].xyz);
-                    let r2 = dot(d, d);
-                    if (r2 < P.support2) { sum += kernel_w(sqrt(r2)); }
-                }
-            }
+    for (var k = 0u; k < neighbor_cell_count(); k++) {
+        let c = neighbor_cell_at(ci, k);
+        let fluid = fluid_range(c);
+        for (var j = fluid.x; j < fluid.y; j++) {
+            let d = separation(xi, pos[j].xyz);
+            let r2 = dot(d, d);
+            if (r2 < P.support2) { sum += kernel_w(sqrt(r2)); }
+        }
+        let walls = wall_range(c);
+        for (var j = walls.x; j < walls.y; j++) {
+            let d = separation(xi, wall_pos[j].xyz);
+            let r2 = dot(d, d);
+            if (r2 < P.support2) { sum += kernel_w(sqrt(r2)); }
         }
     }
     let phi = vel[i].w;

@@ -2,6 +2,12 @@
 // src/solver/cpu/dutykh_coupling.rs): a_i += -(kappa/rho_i) grad(rho)_i x curl(v)_i, both
 // gradients in difference form over fluid and wall neighbours (walls with their
 // extrapolated phi; in the curl only at a no-slip wall, with the ghost velocity).
+
+#import common
+#import kernel
+#import fluid_cells
+#import wall_cells
+
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> dens: array<vec4<f32>>;
@@ -23,34 +29,30 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let ci = cell_coord(xi);
     var g = vec3<f32>(0.0);
     var w = vec3<f32>(0.0);
-    for (var oz = P.off_lo.z; oz <= P.off_hi.z; oz++) {
-        for (var oy = P.off_lo.y; oy <= P.off_hi.y; oy++) {
-            for (var ox = P.off_lo.x; ox <= P.off_hi.x; ox++) {
-                let c = neighbor_cell(ci, vec3<i32>(ox, oy, oz));
-                if (c < 0) { continue; }
-                let cu = u32(c);
-                for (var j = cells[2u * cu]; j < cells[2u * cu + 1u]; j++) {
-                    let d = separation(xi, pos[j].xyz);
-                    let r2 = dot(d, d);
-                    if (r2 < P.support2 && r2 > 0.0) {
-                        let r = sqrt(r2);
-                        let gw = (1.0 / dens[j].x) * kernel_dw(r) / r * d;
-                        let vj = vel[j];
-                        g += (rest_density(vj.w) - rho_i) * gw;
-                        w += cross(gw, vj.xyz - vi);
-                    }
-                }
-                for (var q = wall_cells[2u * cu]; q < wall_cells[2u * cu + 1u]; q++) {
-                    let d = separation(xi, wall_pos[q].xyz);
-                    let r2 = dot(d, d);
-                    if (r2 < P.support2 && r2 > 0.0) {
-                        let r = sqrt(r2);
-                        let gw = P.volume0 * kernel_dw(r) / r * d;
-                        let s = wall[q];
-                        g += (rest_density(s.rho.y) - rho_i) * gw;
-                        if (no_slip) { w += cross(gw, s.vel_p.xyz - vi); }
-                    }
-                }
+    for (var k = 0u; k < neighbor_cell_count(); k++) {
+        let c = neighbor_cell_at(ci, k);
+        let fluid = fluid_range(c);
+        for (var j = fluid.x; j < fluid.y; j++) {
+            let d = separation(xi, pos[j].xyz);
+            let r2 = dot(d, d);
+            if (r2 < P.support2 && r2 > 0.0) {
+                let r = sqrt(r2);
+                let gw = (1.0 / dens[j].x) * kernel_dw(r) / r * d;
+                let vj = vel[j];
+                g += (rest_density(vj.w) - rho_i) * gw;
+                w += cross(gw, vj.xyz - vi);
+            }
+        }
+        let walls = wall_range(c);
+        for (var q = walls.x; q < walls.y; q++) {
+            let d = separation(xi, wall_pos[q].xyz);
+            let r2 = dot(d, d);
+            if (r2 < P.support2 && r2 > 0.0) {
+                let r = sqrt(r2);
+                let gw = P.volume0 * kernel_dw(r) / r * d;
+                let s = wall[q];
+                g += (rest_density(s.rho.y) - rho_i) * gw;
+                if (no_slip) { w += cross(gw, s.vel_p.xyz - vi); }
             }
         }
     }

@@ -1,6 +1,11 @@
 // Fick mixing (mirrors src/solver/cpu/fick_mixing.rs): d phi_i/dt into acc[i].w,
 // 2 kappa/(V0 f_L) V_i sum_j V_j (phi_i - phi_j) (x_ij . grad W_ij)/(r^2 + 0.01 h^2), over
 // fluid neighbours only (walls exchange nothing). Antisymmetric pairs: mass is conserved.
+
+#import common
+#import kernel
+#import fluid_cells
+
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> dens: array<vec4<f32>>;
@@ -16,20 +21,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let eta2 = 0.01 * P.h * P.h;
     let ci = cell_coord(xi);
     var s = 0.0;
-    for (var oz = P.off_lo.z; oz <= P.off_hi.z; oz++) {
-        for (var oy = P.off_lo.y; oy <= P.off_hi.y; oy++) {
-            for (var ox = P.off_lo.x; ox <= P.off_hi.x; ox++) {
-                let c = neighbor_cell(ci, vec3<i32>(ox, oy, oz));
-                if (c < 0) { continue; }
-                let cu = u32(c);
-                for (var j = cells[2u * cu]; j < cells[2u * cu + 1u]; j++) {
-                    let d = separation(xi, pos[j].xyz);
-                    let r2 = dot(d, d);
-                    if (r2 < P.support2) {
-                        let r = sqrt(r2);
-                        s += (1.0 / dens[j].x) * (phi_i - vel[j].w) * (r * kernel_dw(r)) / (r2 + eta2);
-                    }
-                }
+    for (var k = 0u; k < neighbor_cell_count(); k++) {
+        let c = neighbor_cell_at(ci, k);
+        let fluid = fluid_range(c);
+        for (var j = fluid.x; j < fluid.y; j++) {
+            let d = separation(xi, pos[j].xyz);
+            let r2 = dot(d, d);
+            if (r2 < P.support2) {
+                let r = sqrt(r2);
+                s += (1.0 / dens[j].x) * (phi_i - vel[j].w) * (r * kernel_dw(r)) / (r2 + eta2);
             }
         }
     }

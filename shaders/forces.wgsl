@@ -1,6 +1,13 @@
 // Fluid accelerations (mirrors src/solver/cpu/forces.rs): interface-robust pressure force
 // (Hu & Adams 2006), Morris laminar viscosity, optional Monaghan artificial viscosity,
 // gravity. Walls take part with their Adami pressure and, for no-slip, ghost velocity.
+
+#import common
+#import kernel
+#import pressure_pair
+#import fluid_cells
+#import wall_cells
+
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> dens: array<vec4<f32>>;
@@ -49,31 +56,27 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let wall_viscous = P.no_slip != 0u;
     let ci = cell_coord(xi);
     var f = vec3<f32>(0.0);
-    for (var oz = P.off_lo.z; oz <= P.off_hi.z; oz++) {
-        for (var oy = P.off_lo.y; oy <= P.off_hi.y; oy++) {
-            for (var ox = P.off_lo.x; ox <= P.off_hi.x; ox++) {
-                let c = neighbor_cell(ci, vec3<i32>(ox, oy, oz));
-                if (c < 0) { continue; }
-                let cu = u32(c);
-                for (var j = cells[2u * cu]; j < cells[2u * cu + 1u]; j++) {
-                    let d = separation(xi, pos[j].xyz);
-                    let r2 = dot(d, d);
-                    if (r2 < P.support2) {
-                        let r = sqrt(r2);
-                        let dj = dens[j];
-                        let vj = vel[j];
-                        f += pair_force(kernel_dw(r), d, r, me, Side(1.0 / dj.x, dj.y, dj.z, vj.xyz, particle_mu(vj.w)), true);
-                    }
-                }
-                for (var w = wall_cells[2u * cu]; w < wall_cells[2u * cu + 1u]; w++) {
-                    let d = separation(xi, wall_pos[w].xyz);
-                    let r2 = dot(d, d);
-                    if (r2 < P.support2) {
-                        let r = sqrt(r2);
-                        let s = wall[w];
-                        f += pair_force(kernel_dw(r), d, r, me, Side(P.volume0, s.rho.x, s.vel_p.w, s.vel_p.xyz, me.mu), wall_viscous);
-                    }
-                }
+    for (var k = 0u; k < neighbor_cell_count(); k++) {
+        let c = neighbor_cell_at(ci, k);
+        let fluid = fluid_range(c);
+        for (var j = fluid.x; j < fluid.y; j++) {
+            let d = separation(xi, pos[j].xyz);
+            let r2 = dot(d, d);
+            if (r2 < P.support2) {
+                let r = sqrt(r2);
+                let dj = dens[j];
+                let vj = vel[j];
+                f += pair_force(kernel_dw(r), d, r, me, Side(1.0 / dj.x, dj.y, dj.z, vj.xyz, particle_mu(vj.w)), true);
+            }
+        }
+        let walls = wall_range(c);
+        for (var w = walls.x; w < walls.y; w++) {
+            let d = separation(xi, wall_pos[w].xyz);
+            let r2 = dot(d, d);
+            if (r2 < P.support2) {
+                let r = sqrt(r2);
+                let s = wall[w];
+                f += pair_force(kernel_dw(r), d, r, me, Side(P.volume0, s.rho.x, s.vel_p.w, s.vel_p.xyz, me.mu), wall_viscous);
             }
         }
     }

@@ -1,5 +1,8 @@
 // Second half kick (mirrors kick and mix in src/solver/cpu/integrate.rs): v += dt/2 a,
 // phi += dt/2 dphi/dt (vel.w, acc.w).
+
+#import common
+
 @group(0) @binding(1) var<storage, read> clock: Clock;
 @group(0) @binding(2) var<storage, read> acc: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> vel: array<vec4<f32>>;

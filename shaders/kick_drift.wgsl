@@ -1,6 +1,9 @@
 // First half of kick-drift-kick (mirrors kick_drift and mix in src/solver/cpu/integrate.rs):
 // v += dt/2 a; phi += dt/2 dphi/dt (vel.w, acc.w); x += dt v; wrap periodic axes. dt comes
 // from the GPU clock.
+
+#import common
+
 @group(0) @binding(1) var<storage, read> clock: Clock;
 @group(0) @binding(2) var<storage, read> acc: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> pos: array<vec4<f32>>;

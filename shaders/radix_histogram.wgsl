@@ -8,18 +8,8 @@
 // (digit-major order, ready for one exclusive scan that yields global scatter offsets).
 // Dispatch: one workgroup per block, 2-D grid as in GpuContext's dispatch_1d convention.
 
-struct Params {
-    n: u32,            // number of keys
-    num_blocks: u32,   // ceil(n / 256)
-    shift: u32,        // bit offset of this pass's digit
-    digit_mask: u32,   // 0xF, or fewer bits in the last pass when key_bits % 4 != 0
-    first_pass: u32,   // 1: values are the original indices
-    scan_len: u32,     // 16 * num_blocks
-    num_chunks: u32,   // ceil(scan_len / 1024)
-    _pad: u32,
-}
+#import radix
 
-@group(0) @binding(0) var<uniform> p: Params;
 @group(0) @binding(1) var<storage, read> keys: array<u32>;
 @group(0) @binding(2) var<storage, read_write> hist: array<u32>;
 
@@ -31,7 +21,7 @@ fn main(
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
 ) {
-    let block = wid.x + wid.y * nwg.x;
+    let block = block_index(wid, nwg);
     if (block >= p.num_blocks) {
         return;
     }

@@ -13,18 +13,8 @@
 // Hillis-Steele version.)
 // Dispatch: one workgroup of WG threads per block of 256, i.e. dispatch_1d(num_blocks * WG, WG).
 
-struct Params {
-    n: u32,
-    num_blocks: u32,
-    shift: u32,
-    digit_mask: u32,
-    first_pass: u32,
-    scan_len: u32,
-    num_chunks: u32,
-    _pad: u32,
-}
+#import radix
 
-@group(0) @binding(0) var<uniform> p: Params;
 @group(0) @binding(1) var<storage, read> keys_in: array<u32>;
 @group(0) @binding(2) var<storage, read> vals_in: array<u32>;
 @group(0) @binding(3) var<storage, read> hist: array<u32>;
@@ -101,7 +91,7 @@ fn main(
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
 ) {
-    let block = wid.x + wid.y * nwg.x;
+    let block = block_index(wid, nwg);
     if (block >= p.num_blocks) {
         return;
     }

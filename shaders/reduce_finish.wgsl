@@ -2,6 +2,10 @@
 // only stores the result (`finish_diag`, for diagnostics) or also advances the GPU clock
 // (`finish_step`): trips the divergence guard, or picks dt = min(stability limit, time left
 // to the next sample). Mirrors CpuSolver::step and Params::dt_limit.
+
+#import common
+#import reduction
+
 @group(0) @binding(1) var<storage, read> partials: array<Partial>;
 @group(0) @binding(2) var<storage, read_write> result: array<Partial>;
 @group(0) @binding(3) var<storage, read_write> clock: Clock;

@@ -2,6 +2,10 @@
 // sums of mass, kinetic and potential energy and compression; maxima of compression, speed,
 // acceleration and front; the lowest id failing the divergence guard. A fixed binary tree
 // in workgroup memory: the result does not depend on scheduling.
+
+#import common
+#import reduction
+
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> acc: array<vec4<f32>>;
@@ -17,7 +21,7 @@ fn main(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
 ) {
-    let block = wid.x + wid.y * nwg.x;
+    let block = block_index(wid, nwg);
     let i = block * RG + t;
     var me = empty();
     if (i < P.n_fluid) {

@@ -1,5 +1,8 @@
 // Gathers the particle arrays into sorted order: dst[i] = src[perm[i]] (mirrors the
 // gather in CpuSolver::evaluate). Sorted arrays keep neighbours close in memory.
+
+#import common
+
 @group(0) @binding(1) var<storage, read> perm: array<u32>;
 @group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> vel: array<vec4<f32>>;

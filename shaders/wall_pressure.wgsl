@@ -1,5 +1,10 @@
 // Wall pressure, density and ghost velocity from the fluid (mirrors
 // src/solver/cpu/wall_pressure.rs; Adami, Hu & Adams 2012, eq. 27-28, static walls).
+
+#import common
+#import kernel
+#import fluid_cells
+
 @group(0) @binding(1) var<storage, read> wall_pos: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> vel: array<vec4<f32>>;
@@ -19,26 +24,21 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var srw = vec3<f32>(0.0);
     var sv = vec3<f32>(0.0);
     var sphi = 0.0;
-    for (var oz = P.off_lo.z; oz <= P.off_hi.z; oz++) {
-        for (var oy = P.off_lo.y; oy <= P.off_hi.y; oy++) {
-            for (var ox = P.off_lo.x; ox <= P.off_hi.x; ox++) {
-                let c = neighbor_cell(cw, vec3<i32>(ox, oy, oz));
-                if (c < 0) { continue; }
-                let cu = u32(c);
-                for (var f = cells[2u * cu]; f < cells[2u * cu + 1u]; f++) {
-                    let d = separation(xw, pos[f].xyz);
-                    let r2 = dot(d, d);
-                    if (r2 < P.support2) {
-                        let wk = kernel_w(sqrt(r2));
-                        let df = dens[f];
-                        sw += wk;
-                        spw += df.z * wk;
-                        srw += df.y * d * wk;
-                        let vf = vel[f];
-                        sv += vf.xyz * wk;
-                        sphi += vf.w * wk;
-                    }
-                }
+    for (var k = 0u; k < neighbor_cell_count(); k++) {
+        let c = neighbor_cell_at(cw, k);
+        let fluid = fluid_range(c);
+        for (var f = fluid.x; f < fluid.y; f++) {
+            let d = separation(xw, pos[f].xyz);
+            let r2 = dot(d, d);
+            if (r2 < P.support2) {
+                let wk = kernel_w(sqrt(r2));
+                let df = dens[f];
+                sw += wk;
+                spw += df.z * wk;
+                srw += df.y * d * wk;
+                let vf = vel[f];
+                sv += vf.xyz * wk;
+                sphi += vf.w * wk;
             }
         }
     }

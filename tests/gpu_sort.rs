@@ -241,7 +241,7 @@ fn context_errors_are_values() {
         )
         .unwrap();
     let b = ctx.storage_buffer("b", 16);
-    let _bg = ctx.bind_group(&p, &[&b, &b]); // binding 1 is not in the layout
+    let _bg = ctx.bind_group(&p, &[(0, &b), (1, &b)]); // binding 1 is not in the layout
     assert!(ctx.take_error().is_some(), "bad bind group not recorded");
     assert!(ctx.take_error().is_none(), "take_error must clear");
     // Reading past the end is an error.

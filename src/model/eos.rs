@@ -1,6 +1,6 @@
 //! Tait equation of state with a common stiffness, p = B ((rho/rho0)^gamma - 1),
 //! B = rho0 c0^2 / gamma (Monaghan 1994; Becker & Teschner 2007).
-//! Mirrored by `tait_pressure` and `tait_density` in `shaders/common.wgsl`.
+//! Mirrored by `tait_pressure` and `tait_density` in `shaders/shared/common.wgsl`.
 
 /// Tait parameters of one material.
 #[derive(Clone, Copy, Debug)]

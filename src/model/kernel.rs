@@ -1,6 +1,6 @@
 //! SPH smoothing kernels in 3-D, support radius 2h for both.
 //!
-//! Mirrored by `shaders/kernel_wendland_c2.wgsl` and `shaders/kernel_cubic_spline.wgsl`.
+//! Mirrored by `shaders/shared/kernel_wendland_c2.wgsl` and `shaders/shared/kernel_cubic_spline.wgsl`.
 
 use crate::scene::KernelKind;
 use std::f64::consts::PI;

@@ -1,6 +1,6 @@
 //! The physical and numerical model shared by both solvers: smoothing kernels, the
 //! equation of state and the resolved parameters. The WGSL shaders implement the same
-//! formulas; `shaders/kernel_*.wgsl` mirror [`kernel`] and `shaders/common.wgsl` mirrors
+//! formulas; `shaders/shared/kernel_*.wgsl` mirror [`kernel`] and `shaders/shared/common.wgsl` mirrors
 //! [`eos`].
 
 pub mod eos;

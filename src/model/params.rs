@@ -130,7 +130,7 @@ impl Params {
     }
 
     /// Gravity at time t: the full vector after the ramp, (1 - cos(pi t/T))/2 of it during.
-    /// Mirrors `gravity_at` in `shaders/common.wgsl`.
+    /// Mirrors `gravity_at` in `shaders/shared/common.wgsl`.
     pub fn gravity_at(&self, t: f64) -> [f64; 3] {
         let f = ramp_factor(t, self.gravity_ramp);
         self.gravity.map(|g| g * f)

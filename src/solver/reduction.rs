@@ -1,6 +1,7 @@
 //! The per-step reduction over fluid particles: one pass gives the time-step limits, the
-//! divergence guard and every diagnostic. Mirrored by `shaders/reduce.wgsl`; both sum in a
-//! fixed order so results do not depend on thread timing.
+//! divergence guard and every diagnostic. Mirrored by `shaders/reduce_partials.wgsl` and
+//! `shaders/reduce_finish.wgsl`; both sum in a fixed order so results do not depend on
+//! thread timing.
 
 use super::Diagnostics;
 use crate::model::Params;

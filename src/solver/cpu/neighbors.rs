@@ -118,7 +118,7 @@ impl Search {
     }
 
     /// Separation x_i - x_j with the minimum-image convention on periodic axes (`separation`
-    /// in `shaders/common.wgsl`): d - L round(d/L) on an axis of period L. Where the
+    /// in `shaders/shared/grid.wgsl`): d - L round(d/L) on an axis of period L. Where the
     /// rounding is known this skips the division and the libm `round` call, with the same
     /// bits: for |d| < 0.49 L, round(d/L) is a signed zero and d - L round(d/L) = d + 0
     /// (only -0 becomes +0); for 0.51 L < |d| < 1.49 L it is +-1 and the result d -+ L. (The

@@ -335,21 +335,22 @@ impl GpuContext {
         }
     }
 
-    /// A bind group for group 0 of `pipeline` (auto layout) with `buffers[k]` bound whole at
-    /// binding `k`. Errors (a binding the entry point does not use, wrong usage) are recorded
-    /// for [`GpuContext::take_error`].
+    /// A bind group for group 0 of `pipeline` (auto layout), each buffer bound whole at the
+    /// binding number it is paired with: `(n, buffer)` fills `@group(0) @binding(n)` of the
+    /// shader. The numbers are written next to the buffers, so a binding list cannot shift
+    /// by one when a shader's declarations change. Errors (a binding the entry point does
+    /// not use or misses, wrong usage) are recorded for [`GpuContext::take_error`].
     pub fn bind_group(
         &self,
         pipeline: &wgpu::ComputePipeline,
-        buffers: &[&wgpu::Buffer],
+        bindings: &[(u32, &wgpu::Buffer)],
     ) -> wgpu::BindGroup {
         let layout = pipeline.get_bind_group_layout(0);
-        let entries: Vec<wgpu::BindGroupEntry> = buffers
+        let entries: Vec<wgpu::BindGroupEntry> = bindings
             .iter()
-            .enumerate()
-            .map(|(k, b)| wgpu::BindGroupEntry {
-                binding: k as u32,
-                resource: b.as_entire_binding(),
+            .map(|&(binding, buffer)| wgpu::BindGroupEntry {
+                binding,
+                resource: buffer.as_entire_binding(),
             })
             .collect();
         self.device.create_bind_group(&wgpu::BindGroupDescriptor {

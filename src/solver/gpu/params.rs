@@ -1,10 +1,14 @@
-//! The uniform parameter block, laid out exactly as `struct Params` in
-//! `shaders/common.wgsl` (16-byte aligned vectors first, then scalars).
+//! The host-side twins of the WGSL records the GPU passes share: each `#[repr(C)]` struct
+//! here is laid out exactly as its WGSL struct (same members, same names, same offsets;
+//! tests/shaders.rs compares them member by member through naga, so a field added,
+//! removed or moved on one side only fails that test).
 
 use crate::model::Params;
 use crate::scene::Slip;
 use bytemuck::{Pod, Zeroable};
 
+/// The SPH passes' uniform parameter block, `struct Params` in `shaders/shared/common.wgsl`
+/// (16-byte aligned vectors first, then scalars).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct GpuParams {
@@ -58,7 +62,8 @@ pub struct GpuParams {
     pub mix_coef: f32,
     pub max_speed_scales: u32,
     pub friction: f32,
-    pub pad: [u32; 2],
+    pub _pad1: u32,
+    pub _pad2: u32,
 }
 
 fn v4(a: [f64; 3]) -> [f32; 4] {
@@ -135,12 +140,13 @@ impl GpuParams {
             mix_coef: mf(&|m| 2.0 * m.kappa / (p.volume0 * f_l)),
             max_speed_scales: p.max_speed_scales as u32,
             friction: p.friction as f32,
-            pad: [0; 2],
+            _pad1: 0,
+            _pad2: 0,
         }
     }
 }
 
-/// The GPU clock, laid out as `struct Clock` in `shaders/common.wgsl`.
+/// The GPU clock, `struct Clock` in `shaders/shared/common.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct GpuClock {
@@ -154,10 +160,12 @@ pub struct GpuClock {
     pub fail_steps: u32,
     /// Simulation time at the start of the batch (for the gravity ramp).
     pub t0: f32,
-    pub pad: [u32; 3],
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
 }
 
-/// The reduction record, laid out as `struct Partial` in `shaders/reduction.wgsl`.
+/// The reduction record, `struct Partial` in `shaders/shared/reduction.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct GpuPartial {
@@ -179,5 +187,28 @@ pub struct GpuPartial {
     pub phi_max: f32,
     pub bad_id: u32,
     pub bad_code: u32,
-    pub pad: [u32; 2],
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+/// One digit pass of the radix sort ([`super::sort`]), `struct Params` in
+/// `shaders/shared/radix.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct RadixParams {
+    /// Number of keys.
+    pub n: u32,
+    /// Blocks of 256 keys: `ceil(n / 256)`.
+    pub num_blocks: u32,
+    /// Bit offset of this pass's digit.
+    pub shift: u32,
+    /// `0xF`, or fewer bits in the last pass when the key width is not a multiple of 4.
+    pub digit_mask: u32,
+    /// 1 in the first pass: the values are the original indices.
+    pub first_pass: u32,
+    /// Histogram entries: `16 * num_blocks`.
+    pub scan_len: u32,
+    /// 1024-entry chunks of the histogram scan: `ceil(scan_len / 1024)`.
+    pub num_chunks: u32,
+    pub _pad: u32,
 }

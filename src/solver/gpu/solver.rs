@@ -1,12 +1,12 @@
 //! The GPU solver: buffers, pipelines and the per-step command stream. Each pass is one
-//! WGSL file (see [`super::shaders`]) mirroring the CPU function of the same name; the step
+//! WGSL file under `shaders/` (assembled by [`super::shaders`]) mirroring the CPU function of the same name; the step
 //! order is the CPU reference's ([`crate::solver::cpu::CpuSolver::step`]). A batch of steps
 //! is recorded into one command buffer: the time step is chosen on the GPU by the
 //! reduction, so nothing is read back until the batch ends (then only the 48-byte clock).
 
 use super::context::{GpuContext, dispatch_1d, grid_1d};
 use super::params::{GpuClock, GpuParams, GpuPartial};
-use super::shaders::{self, pass_source, reduction_source};
+use super::shaders::assemble;
 use super::sort::RadixSorter;
 use crate::model::Params;
 use crate::record::ParticleFrame;
@@ -158,61 +158,68 @@ impl GpuSolver {
 
         let sorter = RadixSorter::new(&ctx, &keys, n, params.grid.key_bits())?;
 
-        let k = params.kernel;
-        let make = |name: &str, src: String, entry: &str, bufs: &[&wgpu::Buffer], items: u32, wg: u32| -> Result<Pass> {
-            let pipeline = ctx.compute_pipeline(name, &src, entry)?;
-            let bind = ctx.bind_group(&pipeline, bufs);
+        // Each pass: its shader (shaders/NAME.wgsl, assembled for the scene's kernel), entry
+        // point, buffers by binding number, and the items it covers.
+        let kernel = Some(params.kernel);
+        let make = |name: &str, entry: &str, bindings: &[(u32, &wgpu::Buffer)], items: u32, wg: u32| -> Result<Pass> {
+            let pipeline = ctx.compute_pipeline(name, &assemble(kernel, name)?, entry)?;
+            let bind = ctx.bind_group(&pipeline, bindings);
             Ok(Pass { pipeline, bind, items, workgroup: wg })
         };
         let u = &uniform;
-        let cell_keys = make("cell_keys", pass_source(k, shaders::CELL_KEYS), "main", &[u, &pos, &keys], n, WG)?;
+        let cell_keys = make("cell_keys", "main", &[(0, u), (1, &pos), (2, &keys)], n, WG)?;
         let reorder = make(
             "reorder",
-            pass_source(k, shaders::REORDER),
             "main",
-            &[u, sorter.permutation(), &pos, &vel, &ids, &pos_tmp, &vel_tmp, &ids_tmp],
+            &[(0, u), (1, sorter.permutation()), (2, &pos), (3, &vel), (4, &ids), (5, &pos_tmp), (6, &vel_tmp), (7, &ids_tmp)],
             n,
             WG,
         )?;
-        let cell_ranges_pass =
-            make("cell_ranges", pass_source(k, shaders::CELL_RANGES), "main", &[u, sorter.sorted_keys(), &cells], n, WG)?;
+        let cell_ranges_pass = make("cell_ranges", "main", &[(0, u), (1, sorter.sorted_keys()), (2, &cells)], n, WG)?;
         let density = make(
             "density",
-            pass_source(k, shaders::DENSITY),
             "main",
-            &[u, &pos, &cells, &wall_pos, &wall_cells, &dens, &vel],
+            &[(0, u), (1, &pos), (2, &cells), (3, &wall_pos), (4, &wall_cells), (5, &dens), (6, &vel)],
             n,
             WG,
         )?;
         let wall_pressure = make(
             "wall_pressure",
-            pass_source(k, shaders::WALL_PRESSURE),
             "main",
-            &[u, &wall_pos, &pos, &vel, &dens, &cells, &wall_state, &clock],
+            &[(0, u), (1, &wall_pos), (2, &pos), (3, &vel), (4, &dens), (5, &cells), (6, &wall_state), (7, &clock)],
             nw,
             WG,
         )?;
         let forces = make(
             "forces",
-            pass_source(k, shaders::FORCES),
             "main",
-            &[u, &pos, &vel, &dens, &cells, &wall_pos, &wall_state, &wall_cells, &acc, &clock],
+            &[
+                (0, u),
+                (1, &pos),
+                (2, &vel),
+                (3, &dens),
+                (4, &cells),
+                (5, &wall_pos),
+                (6, &wall_state),
+                (7, &wall_cells),
+                (8, &acc),
+                (9, &clock),
+            ],
             n,
             WG,
         )?;
         let mix = params.mixture.clone();
         let on = |f: fn(&crate::model::MixtureParams) -> bool| mix.as_ref().is_some_and(f);
         let fick_mixing = if on(|m| m.mixing) {
-            Some(make("fick_mixing", pass_source(k, shaders::FICK_MIXING), "main", &[u, &pos, &vel, &dens, &cells, &acc], n, WG)?)
+            Some(make("fick_mixing", "main", &[(0, u), (1, &pos), (2, &vel), (3, &dens), (4, &cells), (5, &acc)], n, WG)?)
         } else {
             None
         };
         let dutykh_coupling = if on(|m| m.coupling) {
             Some(make(
                 "dutykh_coupling",
-                pass_source(k, shaders::DUTYKH_COUPLING),
                 "main",
-                &[u, &pos, &vel, &dens, &cells, &wall_pos, &wall_state, &wall_cells, &acc],
+                &[(0, u), (1, &pos), (2, &vel), (3, &dens), (4, &cells), (5, &wall_pos), (6, &wall_state), (7, &wall_cells), (8, &acc)],
                 n,
                 WG,
             )?)
@@ -221,13 +228,11 @@ impl GpuSolver {
         };
         let log_laplacian = if on(|m| m.log_laplacian) {
             let alpha = ctx.storage_buffer("alpha", n.max(1) as u64 * 4);
-            let first =
-                make("log_laplacian", pass_source(k, shaders::LOG_LAPLACIAN), "main", &[u, &pos, &vel, &dens, &cells, &alpha], n, WG)?;
+            let first = make("log_laplacian", "main", &[(0, u), (1, &pos), (2, &vel), (3, &dens), (4, &cells), (5, &alpha)], n, WG)?;
             let second = make(
                 "log_laplacian_force",
-                pass_source(k, shaders::LOG_LAPLACIAN_FORCE),
                 "main",
-                &[u, &pos, &vel, &dens, &cells, &alpha, &acc],
+                &[(0, u), (1, &pos), (2, &vel), (3, &dens), (4, &cells), (5, &alpha), (6, &acc)],
                 n,
                 WG,
             )?;
@@ -238,28 +243,25 @@ impl GpuSolver {
         let basal_friction = if params.friction > 0.0 {
             Some(make(
                 "basal_friction",
-                pass_source(k, shaders::BASAL_FRICTION),
                 "main",
-                &[u, &pos, &vel, &dens, &wall_pos, &wall_state, &wall_cells, &acc, &clock],
+                &[(0, u), (1, &pos), (2, &vel), (3, &dens), (4, &wall_pos), (5, &wall_state), (6, &wall_cells), (7, &acc), (8, &clock)],
                 n,
                 WG,
             )?)
         } else {
             None
         };
-        let kick_drift = make("kick_drift", pass_source(k, shaders::KICK_DRIFT), "main", &[u, &clock, &acc, &pos, &vel], n, WG)?;
-        let kick = make("kick", pass_source(k, shaders::KICK), "main", &[u, &clock, &acc, &vel], n, WG)?;
+        let kick_drift = make("kick_drift", "main", &[(0, u), (1, &clock), (2, &acc), (3, &pos), (4, &vel)], n, WG)?;
+        let kick = make("kick", "main", &[(0, u), (1, &clock), (2, &acc), (3, &vel)], n, WG)?;
         let reduce_partials = make(
             "reduce_partials",
-            reduction_source(shaders::REDUCE_PARTIALS),
             "main",
-            &[u, &pos, &vel, &acc, &dens, &ids, &partials],
+            &[(0, u), (1, &pos), (2, &vel), (3, &acc), (4, &dens), (5, &ids), (6, &partials)],
             n,
             RG,
         )?;
-        let finish_src = reduction_source(shaders::REDUCE_FINISH);
-        let finish_step = make("finish_step", finish_src.clone(), "finish_step", &[u, &partials, &result, &clock], 1, RG)?;
-        let finish_diag = make("finish_diag", finish_src, "finish_diag", &[u, &partials, &result], 1, RG)?;
+        let finish_step = make("reduce_finish", "finish_step", &[(0, u), (1, &partials), (2, &result), (3, &clock)], 1, RG)?;
+        let finish_diag = make("reduce_finish", "finish_diag", &[(0, u), (1, &partials), (2, &result)], 1, RG)?;
 
         if let Some(e) = ctx.take_error() {
             return Err(Error::Internal(format!("GPU setup failed: {e}")));

@@ -15,12 +15,15 @@
 //!    in packed 16-bit per-digit counters, then a two-barrier raking workgroup scan of those
 //!    counters adds the earlier threads. Equal keys keep their order: the sort is stable.
 //!
+//! The four passes share their parameter block ([`RadixParams`], `shaders/shared/radix.wgsl`)
+//! and the two scan passes their workgroup scan (`shaders/shared/radix_scan.wgsl`).
+//!
 //! Only `ceil(key_bits / 4)` passes run. All buffers and bind groups are made once in
 //! [`RadixSorter::new`]; [`RadixSorter::encode`] only records dispatches.
 
-use bytemuck::{Pod, Zeroable};
-
 use super::context::{GpuContext, dispatch_1d};
+use super::params::RadixParams;
+use super::shaders::assemble;
 use crate::{Error, Result};
 
 /// Keys per block (the workgroup size of the histogram pass).
@@ -33,25 +36,6 @@ const SCAN_CHUNK: u32 = 1024;
 pub const MAX_KEYS: u32 = 1 << 30;
 /// Buckets per digit (4-bit digits).
 const RADIX: u32 = 16;
-
-const HISTOGRAM_WGSL: &str = include_str!("../../../shaders/radix_histogram.wgsl");
-const SCAN_BLOCKS_WGSL: &str = include_str!("../../../shaders/radix_scan_blocks.wgsl");
-const SCAN_SUMS_WGSL: &str = include_str!("../../../shaders/radix_scan_sums.wgsl");
-const SCATTER_WGSL: &str = include_str!("../../../shaders/radix_scatter.wgsl");
-
-/// Mirrors `struct Params` in the radix shaders.
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Params {
-    n: u32,
-    num_blocks: u32,
-    shift: u32,
-    digit_mask: u32,
-    first_pass: u32,
-    scan_len: u32,
-    num_chunks: u32,
-    _pad: u32,
-}
 
 struct DigitPass {
     histogram: wgpu::BindGroup,
@@ -118,11 +102,11 @@ impl RadixSorter {
             ));
         }
 
-        let histogram_pipe = ctx.compute_pipeline("radix_histogram", HISTOGRAM_WGSL, "main")?;
-        let scan_blocks_pipe =
-            ctx.compute_pipeline("radix_scan_blocks", SCAN_BLOCKS_WGSL, "main")?;
-        let scan_sums_pipe = ctx.compute_pipeline("radix_scan_sums", SCAN_SUMS_WGSL, "main")?;
-        let scatter_pipe = ctx.compute_pipeline("radix_scatter", SCATTER_WGSL, "main")?;
+        let pipeline = |name: &str| ctx.compute_pipeline(name, &assemble(None, name)?, "main");
+        let histogram_pipe = pipeline("radix_histogram")?;
+        let scan_blocks_pipe = pipeline("radix_scan_blocks")?;
+        let scan_sums_pipe = pipeline("radix_scan_sums")?;
+        let scatter_pipe = pipeline("radix_scatter")?;
 
         let num_blocks = n.div_ceil(BLOCK);
         let scan_len = num_blocks * RADIX;
@@ -152,7 +136,7 @@ impl RadixSorter {
             for pass in 0..n_passes {
                 let shift = pass * 4;
                 let bits = (key_bits - shift).min(4);
-                let params = Params {
+                let params = RadixParams {
                     n,
                     num_blocks,
                     shift,
@@ -164,22 +148,24 @@ impl RadixSorter {
                 };
                 let ub = ctx.uniform_buffer_init("radix params", std::slice::from_ref(&params));
                 let (src, dst) = ((pass % 2) as usize, ((pass + 1) % 2) as usize);
-                let histogram = ctx.bind_group(&histogram_pipe, &[&ub, &key_bufs[src], &hist]);
+                let histogram =
+                    ctx.bind_group(&histogram_pipe, &[(0, &ub), (1, &key_bufs[src]), (2, &hist)]);
                 let scatter = ctx.bind_group(
                     &scatter_pipe,
                     &[
-                        &ub,
-                        &key_bufs[src],
-                        &vals[src],
-                        &hist,
-                        &sums,
-                        &key_bufs[dst],
-                        &vals[dst],
+                        (0, &ub),
+                        (1, &key_bufs[src]),
+                        (2, &vals[src]),
+                        (3, &hist),
+                        (4, &sums),
+                        (5, &key_bufs[dst]),
+                        (6, &vals[dst]),
                     ],
                 );
                 if pass == 0 {
-                    scan_blocks_bg = Some(ctx.bind_group(&scan_blocks_pipe, &[&ub, &hist, &sums]));
-                    scan_sums_bg = Some(ctx.bind_group(&scan_sums_pipe, &[&ub, &sums]));
+                    scan_blocks_bg =
+                        Some(ctx.bind_group(&scan_blocks_pipe, &[(0, &ub), (1, &hist), (2, &sums)]));
+                    scan_sums_bg = Some(ctx.bind_group(&scan_sums_pipe, &[(0, &ub), (1, &sums)]));
                 }
                 buffers.push(ub);
                 passes.push(DigitPass { histogram, scatter });

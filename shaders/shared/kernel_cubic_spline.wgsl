@@ -1,4 +1,10 @@
 // Cubic B-spline (M4) kernel in 3-D, support 2h; mirrors src/model/kernel.rs.
+// A pass imports it as `#import kernel`: the shader builder (src/solver/gpu/shaders) resolves
+// that name to the scene's kernel, so only that kernel is compiled in and no pass branches
+// on the choice.
+
+#import common
+
 fn kernel_w(r: f32) -> f32 {
     let q = r / P.h;
     if (q >= 2.0) { return 0.0; }

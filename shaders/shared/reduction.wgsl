@@ -1,5 +1,6 @@
 // The reduction record shared by reduce_partials.wgsl and reduce_finish.wgsl (mirrors
-// src/solver/reduction.rs). Prepended to both.
+// src/solver/reduction.rs; laid out as GpuPartial in src/solver/gpu/params.rs, checked by
+// tests/shaders.rs), its combine rule and its identity element.
 
 struct Partial {
     mass: f32,

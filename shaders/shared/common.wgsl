@@ -1,7 +1,10 @@
-// Shared declarations for every SPH pass: the parameter block, the equation of state, the
-// minimum-image separation and the neighbour-cell lookup. Mirrors src/model (params, eos)
-// and src/solver/cpu/neighbors.rs. Prepended, together with one kernel_*.wgsl file, to each
-// pass's source by src/solver/gpu/shaders.rs.
+// The declarations every SPH pass shares: the parameter block `P` at binding 0, the wall
+// state and clock records, the dispatch index, the gravity ramp, the equation of state and the
+// mixture's per-particle material. Mirrors src/model (params, eos, mixture); `Params`,
+// `Clock` are laid out as GpuParams and GpuClock in src/solver/gpu/params.rs (checked member
+// by member by tests/shaders.rs). Imported (`#import common`) by every pass but the radix sort.
+
+#import dispatch
 
 struct Params {
     n_fluid: u32,
@@ -79,9 +82,9 @@ struct Clock {
     fail_id: u32,
     fail_steps: u32,
     t0: f32,        // simulation time at the start of the batch
-    _cpad0: u32,
-    _cpad1: u32,
-    _cpad2: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 @group(0) @binding(0) var<uniform> P: Params;
@@ -135,44 +138,4 @@ fn speed_limit(phi: f32) -> f32 {
 fn particle_mu(phi: f32) -> f32 {
     if (P.two_phase == 0u) { return P.mu; }
     return phi * P.mu_plus + (1.0 - phi) * P.mu_minus;
-}
-
-// x_i - x_j with the minimum-image convention on periodic axes.
-fn separation(xi: vec3<f32>, xj: vec3<f32>) -> vec3<f32> {
-    var d = xi - xj;
-    let L = P.domain_len.xyz;
-    if (P.periodic.x != 0u) { d.x -= L.x * round(d.x / L.x); }
-    if (P.periodic.y != 0u) { d.y -= L.y * round(d.y / L.y); }
-    if (P.periodic.z != 0u) { d.z -= L.z * round(d.z / L.z); }
-    return d;
-}
-
-// Cell coordinates of a position, clamped into the grid.
-fn cell_coord(x: vec3<f32>) -> vec3<i32> {
-    let hi = vec3<f32>(P.dims.xyz) - 1.0;
-    let c = clamp(floor((x - P.grid_origin.xyz) / P.cell_size.xyz), vec3<f32>(0.0), hi);
-    return vec3<i32>(c);
-}
-
-fn cell_key(x: vec3<f32>) -> u32 {
-    let c = vec3<u32>(cell_coord(x));
-    return (c.z * P.dims.y + c.y) * P.dims.x + c.x;
-}
-
-// Linear index of the neighbour cell at offset o from c, or -1 outside a walled axis.
-fn neighbor_cell(c: vec3<i32>, o: vec3<i32>) -> i32 {
-    let n = vec3<i32>(P.dims.xyz);
-    var v = c + o;
-    if (P.periodic.x != 0u) { v.x = (v.x + n.x) % n.x; } else if (v.x < 0 || v.x >= n.x) { return -1; }
-    if (P.periodic.y != 0u) { v.y = (v.y + n.y) % n.y; } else if (v.y < 0 || v.y >= n.y) { return -1; }
-    if (P.periodic.z != 0u) { v.z = (v.z + n.z) % n.z; } else if (v.z < 0 || v.z >= n.z) { return -1; }
-    return (v.z * n.y + v.y) * n.x + v.x;
-}
-
-// The pressure term of one pair's contribution to m_i a_i, e the unit vector from j to i,
-// each side's volume, density and pressure (mirrors pressure_pair in
-// src/solver/cpu/forces.rs; used by forces.wgsl and basal_friction.wgsl).
-fn pressure_pair(dw: f32, e: vec3<f32>, va: f32, rho_a: f32, p_a: f32, vb: f32, rho_b: f32, p_b: f32) -> vec3<f32> {
-    let p_ij = (rho_b * p_a + rho_a * p_b) / (rho_a + rho_b);
-    return -(va * va + vb * vb) * p_ij * dw * P.pressure_scale * e;
 }
