@@ -21,8 +21,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let eta2 = 0.01 * P.h * P.h;
     let ci = cell_coord(xi);
     var s = 0.0;
-    for (var k = 0u; k < neighbor_cell_count(); k++) {
-        let c = neighbor_cell_at(ci, k);
+    for (var o = first_neighbor_offset(); has_neighbor_offset(o); o = next_neighbor_offset(o)) {
+        let c = neighbor_cell(ci, o);
         let fluid = fluid_range(c);
         for (var j = fluid.x; j < fluid.y; j++) {
             let d = separation(xi, pos[j].xyz);

@@ -4,7 +4,7 @@
 
 #import grid
 
-// Sorted fluid indices x..y of cell c (a neighbor_cell_at result); empty for c = -1.
+// Sorted fluid indices x..y of cell c (a neighbor_cell result); empty for c = -1.
 fn fluid_range(c: i32) -> vec2<u32> {
     if (c < 0) { return vec2<u32>(0u); }
     return vec2<u32>(cells[2u * u32(c)], cells[2u * u32(c) + 1u]);

@@ -6,19 +6,19 @@
 // argument. It is split instead into functions a pass composes around its own pair term,
 // with one flat loop over the neighbour cells:
 //
-//     for (var k = 0u; k < neighbor_cell_count(); k++) {
-//         let c = neighbor_cell_at(ci, k);
+//     for (var o = first_neighbor_offset(); has_neighbor_offset(o); o = next_neighbor_offset(o)) {
+//         let c = neighbor_cell(ci, o);
 //         let f = fluid_range(c);                        // fluid_cells.wgsl
 //         for (var j = f.x; j < f.y; j++) { /* pair term with fluid particle j */ }
 //         let w = wall_range(c);                         // wall_cells.wgsl
 //         for (var j = w.x; j < w.y; j++) { /* pair term with wall particle j */ }
 //     }
 //
-// k enumerates the offsets P.off_lo..=P.off_hi with x fastest, then y, then z: the order of
-// the triple loop this replaces, so every sum adds its terms in the same order as before
+// o steps through the offsets P.off_lo..=P.off_hi with x fastest, then y, then z: the order
+// of the triple loop this replaces, so every sum adds its terms in the same order as before
 // (and as the CPU reference). A cell outside a walled axis gives c = -1, whose ranges are
 // empty. The pass keeps its accumulators as plain locals, so the compiled loop is the
-// hand-written one plus an integer division per cell.
+// hand-written one.
 
 #import common
 
@@ -54,22 +54,25 @@ fn neighbor_cell(c: vec3<i32>, o: vec3<i32>) -> i32 {
     return (v.z * n.y + v.y) * n.x + v.x;
 }
 
-// Neighbour offsets per axis: 3, or fewer on a periodic axis of under three cells (set by
-// GpuParams::new as axis_offsets in the CPU reference does).
-fn neighbor_extent() -> vec3<u32> {
-    return vec3<u32>(P.off_hi.xyz - P.off_lo.xyz + 1);
+// The walk's offsets run from P.off_lo to P.off_hi on each axis (-1..=1, or fewer on a
+// periodic axis of under three cells; set by GpuParams::new as axis_offsets in the CPU
+// reference does), stepped with compares only: on a CPU driver such as lavapipe an integer
+// division per cell is scalarised and costs more than it seems.
+
+// The first offset of the walk.
+fn first_neighbor_offset() -> vec3<i32> {
+    return P.off_lo.xyz;
 }
 
-// Number of neighbour cells of every cell (27 on a grid of at least three cells per axis).
-fn neighbor_cell_count() -> u32 {
-    let e = neighbor_extent();
-    return e.x * e.y * e.z;
+// Whether offset o is still part of the walk (false once the z range is exhausted).
+fn has_neighbor_offset(o: vec3<i32>) -> bool {
+    return o.z <= P.off_hi.z;
 }
 
-// The k-th neighbour cell of cell ci (0 <= k < neighbor_cell_count()), x fastest, then y,
-// then z; -1 outside a walled axis.
-fn neighbor_cell_at(ci: vec3<i32>, k: u32) -> i32 {
-    let e = neighbor_extent();
-    let o = vec3<u32>(k % e.x, (k / e.x) % e.y, k / (e.x * e.y));
-    return neighbor_cell(ci, vec3<i32>(o) + P.off_lo.xyz);
+// The offset after o: x fastest, then y, then z.
+fn next_neighbor_offset(o: vec3<i32>) -> vec3<i32> {
+    var n = o + vec3<i32>(1, 0, 0);
+    if (n.x > P.off_hi.x) { n = vec3<i32>(P.off_lo.x, n.y + 1, n.z); }
+    if (n.y > P.off_hi.y) { n = vec3<i32>(P.off_lo.x, P.off_lo.y, n.z + 1); }
+    return n;
 }

@@ -21,11 +21,12 @@
 //! pair-term function would hide each pass's accumulators behind a generated signature. The
 //! walk is instead a handful of functions in `shared/grid.wgsl`, `shared/fluid_cells.wgsl`
 //! and `shared/wall_cells.wgsl` that a pass composes with one flat loop over the neighbour
-//! cells (`neighbor_cell_count`, `neighbor_cell_at`, `fluid_range`, `wall_range`), keeping
-//! its pair term and its accumulators inline. The cell index k enumerates the offsets in the
-//! order of the triple loop it replaced (x fastest, then y, then z; fluid range before wall
-//! range within a cell), so every sum adds the same terms in the same order and the GPU logs
-//! stay byte-identical. The range functions read the tables `cells` and `wall_cells`, which
+//! cells (`first_neighbor_offset`, `has_neighbor_offset`, `next_neighbor_offset`,
+//! `neighbor_cell`, `fluid_range`, `wall_range`), keeping its pair term and its accumulators
+//! inline. The offset steps in the order of the triple loop it replaced (x fastest, then y,
+//! then z; fluid range before wall range within a cell), so every sum adds the same terms in
+//! the same order and the GPU logs stay byte-identical; it steps with compares, not an
+//! integer division per cell (which lavapipe scalarises). The range functions read the tables `cells` and `wall_cells`, which
 //! the importing pass declares with its other bindings (a missing one is a WGSL error that
 //! tests/shaders.rs reports).
 //!
