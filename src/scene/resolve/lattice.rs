@@ -1,0 +1,173 @@
+//! The overrides applied, and the lattice fixed: spacing, the domain snapped to whole
+//! layers, kernel, wall thickness and neighbour grid.
+//!
+//! Everything after this (counting, placing, deriving) reads these numbers and none
+//! changes them, so a plan and the run it plans agree on every count.
+
+use super::Overrides;
+use crate::model::{Grid, kernel::Kernel};
+use crate::scene::{Formulation, Resolution, Scene};
+use crate::{Error, Result};
+
+/// Largest number of grid cells we allocate tables for.
+const MAX_CELLS: u64 = 1 << 26;
+
+/// The spacing, lattice and neighbour grid of a scene, before any particle is placed.
+#[derive(Clone, Debug)]
+pub(super) struct Lattice {
+    pub dx: f64,
+    /// `domain.max` snapped to whole layers.
+    pub dmax: [f64; 3],
+    /// Lattice layers along each axis inside the domain.
+    pub n_axis: [u64; 3],
+    pub h: f64,
+    pub kernel: Kernel,
+    pub wall_layers: u32,
+    pub thickness: f64,
+    pub grid: Grid,
+    pub ambient: bool,
+}
+
+impl Lattice {
+    /// Coordinate along axis `a` of lattice index `i`: layer centres from `domain.min`
+    /// (`dmin`), negative indices outside it.
+    pub fn coord(&self, dmin: &[f64; 3], a: usize, i: i64) -> f64 {
+        dmin[a] + (i as f64 + 0.5) * self.dx
+    }
+}
+
+/// The scene with `ov` applied and its [`Lattice`].
+pub(super) fn prepare(scene: &Scene, ov: &Overrides) -> Result<(Scene, Lattice)> {
+    let scene = apply_overrides(scene, ov)?;
+    let lattice = lattice_of(&scene)?;
+    Ok((scene, lattice))
+}
+
+/// The scene with the command-line overrides in place. Each one is checked as the scene
+/// key it replaces would be, so a bad flag is refused with the flag's name.
+fn apply_overrides(scene: &Scene, ov: &Overrides) -> Result<Scene> {
+    let mut scene = scene.clone();
+    if let Some(n) = ov.particles {
+        if n == 0 {
+            return Err(Error::input("--particles 0: ask for at least one particle"));
+        }
+        scene.resolution = Resolution { spacing: None, particles: Some(n) };
+    }
+    if let Some(t) = ov.until {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(Error::input(format!("--until {t}: give a positive number of seconds")));
+        }
+        scene.output.end_time = t;
+    }
+    if let Some(f) = ov.frame_every {
+        if !(f.is_finite() && f > 0.0) {
+            return Err(Error::input(format!("--frame-every {f}: give a positive number of seconds")));
+        }
+        scene.output.frame_every = f;
+        if scene.output.diagnostics_every.is_some_and(|d| d > f) {
+            scene.output.diagnostics_every = Some(f);
+        }
+    }
+
+    if let Some(f) = ov.formulation {
+        scene.numerics.formulation = f;
+        // A thesis scene's fixed step means nothing to the powder formulation; otherwise the
+        // same checks as for a scene that names the formulation itself.
+        if f != Formulation::Thesis {
+            scene.numerics.time_step = None;
+        }
+        crate::scene::validate::validate(&scene).map_err(|m| Error::input(format!("--formulation: {m}")))?;
+    }
+    Ok(scene)
+}
+
+/// The lattice of a scene: the spacing from `resolution`, every axis snapped to whole
+/// layers, the kernel and the wall layers its support needs, and a neighbour grid of
+/// support-sized cells covering the walls. Refuses a periodic axis shorter than two
+/// kernel supports and a grid too large to allocate.
+// Axes are indexed together across several arrays, hence index loops.
+#[allow(clippy::needless_range_loop)]
+fn lattice_of(scene: &Scene) -> Result<Lattice> {
+    let d = scene.domain.clone();
+    let num = &scene.numerics;
+
+    // Particle spacing. Every axis is then snapped to a whole number of layers (walls and
+    // periodic seams sit on the lattice), moving `domain.max` by at most dx/2; dx itself is
+    // never changed, so fluid blocks keep the size the scene gives them.
+    // With ambient air the whole domain is fluid, and `particles` counts all of it.
+    let ambient = scene.mixture.as_ref().is_some_and(|m| m.ambient_air);
+    let dx = match (scene.resolution.spacing, scene.resolution.particles) {
+        (Some(dx), _) => dx,
+        (None, Some(n)) if ambient => ((0..3).map(|a| d.max[a] - d.min[a]).product::<f64>() / n as f64).cbrt(),
+        (None, Some(n)) => (fluid_volume(scene) / n as f64).cbrt(),
+        (None, None) => unreachable!("validated"),
+    };
+    let mut dmax = d.max;
+    let mut n_axis = [0u64; 3];
+    for a in 0..3 {
+        let len = d.max[a] - d.min[a];
+        let layers = (len / dx).round().max(1.0);
+        n_axis[a] = layers as u64;
+        dmax[a] = d.min[a] + layers * dx;
+    }
+
+    let h = num.smoothing_ratio * dx;
+    let kernel = Kernel::new(num.kernel, h);
+    let support = kernel.support();
+    let wall_layers = (support / dx - 1e-9).ceil() as u32;
+    let thickness = wall_layers as f64 * dx;
+
+    for a in 0..3 {
+        if d.periodic[a] && dmax[a] - d.min[a] < 2.0 * support {
+            return Err(Error::input(format!(
+                "domain: periodic axis {a} is {:.4} m long, less than two kernel supports (2 x {:.4} m) at spacing {:.4} m; make the domain longer on that axis or use more particles",
+                dmax[a] - d.min[a], support, dx
+            )));
+        }
+    }
+
+    // Neighbour grid.
+    let mut grid = Grid { origin: [0.0; 3], cell: [0.0; 3], dims: [0; 3] };
+    for a in 0..3 {
+        if d.periodic[a] {
+            let len = dmax[a] - d.min[a];
+            let n = (len / support).floor().max(1.0);
+            grid.origin[a] = d.min[a];
+            grid.cell[a] = len / n;
+            grid.dims[a] = n as u32;
+        } else {
+            let lo = d.min[a] - thickness;
+            let len = dmax[a] + thickness - lo;
+            let n = (len / support).ceil().max(1.0);
+            grid.origin[a] = lo;
+            grid.cell[a] = support;
+            grid.dims[a] = n as u32;
+        }
+    }
+    if grid.cell_count() > MAX_CELLS {
+        return Err(Error::input(format!(
+            "domain: {} neighbour cells at spacing {dx:.4e} m exceed the limit of {MAX_CELLS}; shrink the domain or use fewer particles",
+            grid.cell_count()
+        )));
+    }
+    Ok(Lattice { dx, dmax, n_axis, h, kernel, wall_layers, thickness, grid, ambient })
+}
+
+/// Total volume of the fluid blocks and release areas (overlaps counted twice; only used
+/// to pick dx). A release holds its area on the slope times its thickness: the map area
+/// over the surface normal's y component, taken at the middle of its bounding box.
+fn fluid_volume(scene: &Scene) -> f64 {
+    let blocks: f64 = scene.fluid.iter().map(|b| (0..3).map(|a| b.max[a] - b.min[a]).product::<f64>()).sum();
+    let dem = scene.terrain.as_ref().and_then(|t| t.grid.as_ref());
+    let releases: f64 = scene
+        .release
+        .iter()
+        .filter_map(|r| {
+            let rings = r.outline().ok()?;
+            let (lo, hi) = crate::scene::release::bounds(&rings);
+            let ny = dem.map_or(1.0, |d| d.normal_y(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])));
+            Some(crate::scene::release::area(&rings) * r.thickness / ny)
+        })
+        .sum();
+    blocks + releases
+}
