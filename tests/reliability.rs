@@ -161,7 +161,7 @@ fn scenes_larger_than_the_adapter_or_the_machine_are_refused_up_front() {
     let wide = std::fs::read_to_string(tiny()).unwrap().replace("[numerics]", "[numerics]\nsmoothing_ratio = 4.0");
     std::fs::write(d.join("wide.toml"), wide).unwrap();
     let n = (limit / 16 * 2).to_string();
-    let o = powder(d, &["simulate", "wide.toml", "-o", "big.mcap", "--particles", &n]);
+    let o = powder(d, &["simulate", "wide.toml", "-o", "big.mcap", "--particles", &n, "--backend", "gpu"]);
     assert_fails(&o, 2, &["GPU buffer of", "per buffer (max_", "--backend cpu"]);
     assert!(!d.join("big.mcap").exists(), "nothing written");
     // More memory than the budget: the CPU reference and the GPU path on a host-memory
@@ -170,7 +170,7 @@ fn scenes_larger_than_the_adapter_or_the_machine_are_refused_up_front() {
     let o = powder_env(d, &["simulate", &tiny(), "-o", "big.mcap", "--particles", "300000", "--backend", "cpu"], &limit);
     assert_fails(&o, 2, &["the CPU reference solver needs about", "more than the 100.0 MB POWDER_MEMORY_LIMIT"]);
     if matches!(ctx.adapter_info.device_type, wgpu::DeviceType::Cpu | wgpu::DeviceType::IntegratedGpu) {
-        let o = powder_env(d, &["simulate", &tiny(), "-o", "big.mcap", "--particles", "2000000"], &limit);
+        let o = powder_env(d, &["simulate", &tiny(), "-o", "big.mcap", "--particles", "2000000", "--backend", "gpu"], &limit);
         assert_fails(&o, 2, &["the GPU backend on", "host memory", "POWDER_MEMORY_LIMIT"]);
     }
     // Beyond 32-bit ids, or the neighbour grid: refused without placing a particle.
@@ -183,9 +183,17 @@ fn scenes_larger_than_the_adapter_or_the_machine_are_refused_up_front() {
 fn no_adapter_says_how_to_get_one() {
     let dir = tempfile::tempdir().unwrap();
     let env = [("WGPU_BACKEND", "vulkan"), ("VK_ICD_FILENAMES", "/nonexistent.json"), ("VK_DRIVER_FILES", "/nonexistent.json")];
-    let o = powder_env(dir.path(), &["simulate", &tiny(), "-o", "x.mcap"], &env);
+    let o = powder_env(dir.path(), &["simulate", &tiny(), "-o", "x.mcap", "--backend", "gpu"], &env);
     assert_fails(&o, 2, &["no GPU adapter", "lavapipe", "mesa-vulkan-drivers", "--backend cpu"]);
     assert!(!dir.path().join("x.mcap").exists());
+    // The default, auto, runs the CPU reference instead and says why in one line.
+    let o = powder_env(dir.path(), &["simulate", &tiny(), "-o", "x.mcap"], &env);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("powder: --backend auto: no GPU adapter found: running the CPU reference"), "{err}");
+    let run = LogReader::open(&dir.path().join("x.mcap")).unwrap().metadata("powder.run").unwrap();
+    assert_eq!(run["backend"], "cpu");
+    std::fs::remove_file(dir.path().join("x.mcap")).unwrap();
     let o = powder_env(dir.path(), &["simulate", &tiny(), "-o", "x.mcap", "--backend", "cpu", "-q"], &env);
     assert!(o.status.success(), "the CPU reference needs no adapter");
 }
@@ -230,7 +238,7 @@ fn far_too_soft_or_far_too_coarse_in_time_stops_with_step_particle_and_cause() {
     let coarse = scene_text("thesis_fig501.toml", &[("[numerics]", "[numerics]\nformulation = \"thesis\"\ntime_step = 0.01")]);
     std::fs::write(dir.path().join("coarse.toml"), coarse).unwrap();
     let runs: [(&[&str], &str); 2] = [
-        (&["simulate", "soft.toml", "-o", "soft.mcap", "--particles", "3000", "--until", "0.3", "-q"], "soft.mcap"),
+        (&["simulate", "soft.toml", "-o", "soft.mcap", "--particles", "3000", "--until", "0.3", "-q", "--backend", "gpu"], "soft.mcap"),
         (&["simulate", "coarse.toml", "-o", "coarse.mcap", "--backend", "cpu", "--particles", "2000", "-q"], "coarse.mcap"),
     ];
     for (args, log) in runs {

@@ -102,7 +102,10 @@ pub fn select(kind: BackendKind, plan: &Plan, formulation: Formulation) -> Resul
                     (Some(ctx), Some(note))
                 }
             },
-            Err(e) => (None, Some(format!("no GPU adapter ({e}): running the CPU reference (f64)"))),
+            Err(e) if e.to_string().contains("no GPU adapter found") => {
+                (None, Some("no GPU adapter found: running the CPU reference (f64)".to_string()))
+            }
+            Err(e) => (None, Some(format!("the GPU adapter cannot be used ({e}): running the CPU reference (f64)"))),
         },
     };
     match &gpu {
