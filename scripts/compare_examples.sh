@@ -25,7 +25,7 @@ cases=(
   "inclined_slide examples/inclined_slide.toml gpu,cpu --particles 2500 --until 0.03 --frame-every 0.03"
   "poiseuille examples/poiseuille.toml gpu,cpu --until 0.05 --frame-every 0.05"
   "lock_exchange examples/lock_exchange.toml gpu,cpu --until 0.05 --frame-every 0.05"
-  "parabolic_slope examples/parabolic_slope.toml gpu,cpu --particles 16000 --until 0.002 --frame-every 0.002"
+  "parabolic_slope examples/parabolic_slope.toml gpu,cpu --particles 40000 --until 0.001 --frame-every 0.001"
   "alpine_gully examples/alpine_gully.toml gpu,cpu --particles 2000 --until 0.005 --frame-every 0.005"
   "powder_cloud examples/powder_cloud.toml gpu,cpu --particles 40000 --until 0.0002 --frame-every 0.0002"
   "thesis_fig501 examples/thesis_fig501.toml cpu --particles 1000 --until 0.005 --frame-every 0.005"
