@@ -52,11 +52,6 @@ pub struct Selection {
 }
 
 impl Selection {
-    /// Whether the GPU path was chosen.
-    pub fn is_gpu(&self) -> bool {
-        self.gpu.is_some()
-    }
-
     /// For `auto`: which backend it chose and why, one line (None for an explicit choice).
     pub fn note(&self) -> Option<&str> {
         self.note.as_deref()
@@ -89,19 +84,17 @@ pub fn select(kind: BackendKind, plan: &Plan, formulation: Formulation) -> Resul
             (None, Some("the thesis formulation runs on the CPU reference only".to_string()))
         }
         BackendKind::Auto => match GpuContext::new() {
-            Ok(ctx) => match software_rasteriser(&ctx.adapter_info.name, ctx.adapter_info.device_type) {
-                Some(why) => (
-                    None,
-                    Some(format!(
-                        "{} is {why}: running the CPU reference (f64), which is faster here; --backend gpu runs the shaders on it",
-                        ctx.adapter_info.name
-                    )),
-                ),
-                None => {
-                    let note = format!("GPU adapter {}", ctx.adapter_info.name);
-                    (Some(ctx), Some(note))
-                }
-            },
+            Ok(ctx) if software_rasteriser(&ctx.adapter_info.name, ctx.adapter_info.device_type) => (
+                None,
+                Some(format!(
+                    "{} is a software rasteriser (it runs on the CPU): running the CPU reference (f64), which is faster here; --backend gpu runs the shaders on it",
+                    ctx.adapter_info.name
+                )),
+            ),
+            Ok(ctx) => {
+                let note = format!("GPU adapter {}", ctx.adapter_info.name);
+                (Some(ctx), Some(note))
+            }
             Err(e) if e.to_string().contains("no GPU adapter found") => {
                 (None, Some("no GPU adapter found: running the CPU reference (f64)".to_string()))
             }
@@ -127,16 +120,12 @@ pub fn open(kind: BackendKind, plan: &Plan, res: &Resolved) -> Result<Box<dyn Ba
     select(kind, plan, res.params.formulation)?.open(res)
 }
 
-/// Why an adapter is a software rasteriser (it runs on the CPU), or None for a GPU. wgpu
-/// reports such adapters as `DeviceType::Cpu`; the names catch drivers that do not.
-fn software_rasteriser(name: &str, device_type: wgpu::DeviceType) -> Option<&'static str> {
+/// Whether an adapter is a software rasteriser (it runs on the CPU). wgpu reports such
+/// adapters as `DeviceType::Cpu`; the names catch drivers that do not.
+fn software_rasteriser(name: &str, device_type: wgpu::DeviceType) -> bool {
     let name = name.to_lowercase();
     let known = ["llvmpipe", "lavapipe", "swiftshader", "microsoft basic render"];
-    if device_type == wgpu::DeviceType::Cpu || known.iter().any(|k| name.contains(k)) {
-        Some("a software rasteriser (it runs on the CPU)")
-    } else {
-        None
-    }
+    device_type == wgpu::DeviceType::Cpu || known.iter().any(|k| name.contains(k))
 }
 
 #[cfg(test)]
@@ -146,10 +135,10 @@ mod tests {
 
     #[test]
     fn software_rasterisers_are_told_from_gpus() {
-        assert!(software_rasteriser("llvmpipe (LLVM 15.0.6, 256 bits)", DeviceType::Cpu).is_some());
+        assert!(software_rasteriser("llvmpipe (LLVM 15.0.6, 256 bits)", DeviceType::Cpu));
         // Named like one but reported as something else: still software.
-        assert!(software_rasteriser("SwiftShader Device (Subzero)", DeviceType::Other).is_some());
-        assert!(software_rasteriser("NVIDIA H100 80GB HBM3", DeviceType::DiscreteGpu).is_none());
-        assert!(software_rasteriser("Intel(R) UHD Graphics 630", DeviceType::IntegratedGpu).is_none());
+        assert!(software_rasteriser("SwiftShader Device (Subzero)", DeviceType::Other));
+        assert!(!software_rasteriser("NVIDIA H100 80GB HBM3", DeviceType::DiscreteGpu));
+        assert!(!software_rasteriser("Intel(R) UHD Graphics 630", DeviceType::IntegratedGpu));
     }
 }
