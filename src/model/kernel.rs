@@ -1,4 +1,6 @@
-//! SPH smoothing kernels in 3-D, support radius 2h for both.
+//! SPH smoothing kernels in 3-D or 2-D, support radius 2h for both. The shape is the same
+//! in either dimension; only the normalisation alpha_D and the rest lattice (simple cubic
+//! or square) change.
 //!
 //! Mirrored by `shaders/shared/kernel_wendland_c2.wgsl` and `shaders/shared/kernel_cubic_spline.wgsl`.
 
@@ -10,17 +12,22 @@ use std::f64::consts::PI;
 pub struct Kernel {
     pub kind: KernelKind,
     pub h: f64,
+    /// 3 or 2: the dimension it is normalised in.
+    pub dims: u32,
     /// Normalisation alpha_D so that the kernel integrates to one.
     pub norm: f64,
 }
 
 impl Kernel {
-    pub fn new(kind: KernelKind, h: f64) -> Kernel {
-        let norm = match kind {
-            KernelKind::WendlandC2 => 21.0 / (16.0 * PI * h * h * h),
-            KernelKind::CubicSpline => 1.0 / (PI * h * h * h),
+    /// The kernel normalised in `dims` dimensions (3, or 2 for a scene in the x-y plane).
+    pub fn new(kind: KernelKind, h: f64, dims: u32) -> Kernel {
+        let norm = match (kind, dims) {
+            (KernelKind::WendlandC2, 2) => 7.0 / (4.0 * PI * h * h),
+            (KernelKind::CubicSpline, 2) => 10.0 / (7.0 * PI * h * h),
+            (KernelKind::WendlandC2, _) => 21.0 / (16.0 * PI * h * h * h),
+            (KernelKind::CubicSpline, _) => 1.0 / (PI * h * h * h),
         };
-        Kernel { kind, h, norm }
+        Kernel { kind, h, dims, norm }
     }
 
     /// Support radius (where W drops to zero).
@@ -74,20 +81,23 @@ impl Kernel {
             }
     }
 
-    /// Sum of W over a full simple-cubic lattice of spacing `dx`, self included. Particles
-    /// get volume 1 / (this sum) so that a full lattice starts exactly at rest density.
+    /// Sum of W over a full rest lattice of spacing `dx` (simple cubic, or square in 2-D),
+    /// self included. Particles get volume 1 / (this sum) so that a full lattice starts
+    /// exactly at rest density.
     pub fn lattice_sum(&self, dx: f64) -> f64 {
         self.sum_over_lattice(dx, |r, _| self.w(r))
     }
 
-    /// Sum of `f(r, y)` over the simple-cubic lattice points of spacing `dx` within the
-    /// support (self included, r = 0), y being the point's second coordinate.
+    /// Sum of `f(r, y)` over the rest lattice points of spacing `dx` within the support
+    /// (self included, r = 0), y being the point's second coordinate: the simple-cubic
+    /// lattice, or its z = 0 plane in 2-D.
     fn sum_over_lattice(&self, dx: f64, f: impl Fn(f64, f64) -> f64) -> f64 {
         let n = (self.support() / dx).ceil() as i64;
+        let nz = if self.dims == 2 { 0 } else { n };
         let mut sum = 0.0;
         for i in -n..=n {
             for j in -n..=n {
-                for k in -n..=n {
+                for k in -nz..=nz {
                     let r = dx * ((i * i + j * j + k * k) as f64).sqrt();
                     sum += f(r, dx * j as f64);
                 }
@@ -128,20 +138,22 @@ impl Kernel {
 mod tests {
     use super::*;
 
-    /// Both kernels must integrate to one and dW/dr must be the derivative of W.
+    /// Both kernels must integrate to one, over the volume in 3-D and over the plane in
+    /// 2-D, and dW/dr must be the derivative of W.
     #[test]
     fn normalised_and_consistent() {
-        for kind in [KernelKind::WendlandC2, KernelKind::CubicSpline] {
-            let k = Kernel::new(kind, 0.7);
+        for (kind, dims) in [(KernelKind::WendlandC2, 3), (KernelKind::CubicSpline, 3), (KernelKind::WendlandC2, 2), (KernelKind::CubicSpline, 2)] {
+            let k = Kernel::new(kind, 0.7, dims);
             let n = 20000;
             let dr = k.support() / n as f64;
             let mut integral = 0.0;
             for i in 0..n {
                 let r = (i as f64 + 0.5) * dr;
-                integral += 4.0 * PI * r * r * k.w(r) * dr;
+                let shell = if dims == 2 { 2.0 * PI * r } else { 4.0 * PI * r * r };
+                integral += shell * k.w(r) * dr;
             }
             // Midpoint rule on a smooth integrand: error ~ 1e-8 at 20000 intervals.
-            assert!((integral - 1.0).abs() < 1e-6, "{kind:?} integrates to {integral}");
+            assert!((integral - 1.0).abs() < 1e-6, "{kind:?} in {dims}-D integrates to {integral}");
             for i in 1..40 {
                 let r = i as f64 * 0.035;
                 let e = 1e-6;
@@ -156,24 +168,40 @@ mod tests {
     #[test]
     fn laplacian_factor_converges() {
         let dx = 0.01;
-        let k13 = Kernel::new(KernelKind::WendlandC2, 1.3 * dx).laplacian_lattice_factor(dx);
-        let k20 = Kernel::new(KernelKind::WendlandC2, 2.0 * dx).laplacian_lattice_factor(dx);
+        let k13 = Kernel::new(KernelKind::WendlandC2, 1.3 * dx, 3).laplacian_lattice_factor(dx);
+        let k20 = Kernel::new(KernelKind::WendlandC2, 2.0 * dx, 3).laplacian_lattice_factor(dx);
         assert!((k13 - 0.9604).abs() < 1e-3, "{k13}");
         assert!(k20 > k13 && (k20 - 1.0).abs() < 0.015, "{k20}");
-        let g13 = Kernel::new(KernelKind::WendlandC2, 1.3 * dx).gradient_lattice_factor(dx);
-        let g20 = Kernel::new(KernelKind::WendlandC2, 2.0 * dx).gradient_lattice_factor(dx);
+        let g13 = Kernel::new(KernelKind::WendlandC2, 1.3 * dx, 3).gradient_lattice_factor(dx);
+        let g20 = Kernel::new(KernelKind::WendlandC2, 2.0 * dx, 3).gradient_lattice_factor(dx);
         assert!((g13 - 0.9697).abs() < 1e-3, "{g13}");
         assert!((g20 - 1.0).abs() < 0.003, "{g20}");
     }
 
-    /// The lattice sum approximates 1/dx^3 (the continuous integral) within a few percent.
+    /// The lattice sum approximates 1/dx^D (the continuous integral) within a few percent,
+    /// in 3-D and on the square lattice of 2-D.
     #[test]
     fn lattice_sum_close_to_continuum() {
         let dx = 0.01;
-        for kind in [KernelKind::WendlandC2, KernelKind::CubicSpline] {
-            let k = Kernel::new(kind, 1.3 * dx);
-            let s = k.lattice_sum(dx) * dx * dx * dx;
-            assert!((s - 1.0).abs() < 0.03, "{kind:?}: lattice sum * dx^3 = {s}");
+        for dims in [3, 2] {
+            for kind in [KernelKind::WendlandC2, KernelKind::CubicSpline] {
+                let k = Kernel::new(kind, 1.3 * dx, dims);
+                let s = k.lattice_sum(dx) * dx.powi(dims as i32);
+                assert!((s - 1.0).abs() < 0.03, "{kind:?} in {dims}-D: lattice sum * dx^D = {s}");
+            }
         }
+    }
+
+    /// The 2-D operators' rest-lattice factors behave as the 3-D ones: below one at
+    /// h/dx = 1.3, and within the regulariser's ~1 % of one once the kernel is sampled
+    /// finely (h/dx = 2). Values are what the square lattice gives (printed on failure).
+    #[test]
+    fn lattice_factors_in_2d() {
+        let dx = 0.01;
+        let at = |ratio: f64| Kernel::new(KernelKind::WendlandC2, ratio * dx, 2);
+        let (g13, g20) = (at(1.3).gradient_lattice_factor(dx), at(2.0).gradient_lattice_factor(dx));
+        let (l13, l20) = (at(1.3).laplacian_lattice_factor(dx), at(2.0).laplacian_lattice_factor(dx));
+        assert!(g13 < 1.0 && g13 > 0.9 && (g20 - 1.0).abs() < 0.005, "gradient factor {g13}, {g20}");
+        assert!(l13 < 1.0 && l13 > 0.9 && l20 > l13 && (l20 - 1.0).abs() < 0.015, "Laplacian factor {l13}, {l20}");
     }
 }

@@ -38,6 +38,10 @@ impl Grid {
     }
 }
 
+fn is_three(d: &u32) -> bool {
+    *d == 3
+}
+
 /// The smooth switch-on (1 - cos(pi s))/2, s = t/T clamped to [0, 1].
 pub fn ramp_factor(t: f64, ramp: f64) -> f64 {
     if ramp <= 0.0 || t >= ramp {
@@ -50,6 +54,11 @@ pub fn ramp_factor(t: f64, ramp: f64) -> f64 {
 /// All resolved physical and numerical parameters of a run (SI units).
 #[derive(Clone, Debug, Serialize)]
 pub struct Params {
+    /// 3, or 2 for a scene in the x-y plane (particles at z = 0, kernels normalised in 2-D,
+    /// masses, volumes and energies per metre of depth). Serialised only when 2 (a 3-D
+    /// scene's resolved JSON is what it was before 2-D existed).
+    #[serde(skip_serializing_if = "is_three")]
+    pub dimensions: u32,
     /// Particle spacing [m].
     pub dx: f64,
     pub kernel: KernelKind,
@@ -117,7 +126,7 @@ pub struct Params {
 
 impl Params {
     pub fn kernel(&self) -> Kernel {
-        Kernel::new(self.kernel, self.h)
+        Kernel::new(self.kernel, self.h, self.dimensions)
     }
 
     pub fn tait(&self) -> Tait {

@@ -42,14 +42,96 @@ pub struct Scene {
 }
 
 /// The simulation box [m]. Every non-periodic face is a wall.
+///
+/// With `dimensions = 2` the scene lives in the x-y plane: particles at z = 0 that never
+/// leave it, kernels normalised in 2-D, a 9-cell neighbour walk, and every quantity per
+/// metre of depth. Every vector of a 2-D scene may then be written with two components
+/// (`min = [0, 0]`); a third, if given, must be 0.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Domain {
+    /// 3 (default) or 2 (the x-y plane). Written into the resolved scene only when 2, so a
+    /// 3-D scene resolves to the same JSON, and the same hash, as before 2-D existed.
+    #[serde(default = "default_dimensions", skip_serializing_if = "is_three")]
+    pub dimensions: u32,
+    #[serde(with = "xyz")]
     pub min: [f64; 3],
+    #[serde(with = "xyz")]
     pub max: [f64; 3],
     /// Axes (x, y, z) that wrap around instead of ending in a wall.
-    #[serde(default)]
+    #[serde(default, with = "xyz_bool")]
     pub periodic: [bool; 3],
+}
+
+fn default_dimensions() -> u32 {
+    3
+}
+
+pub(crate) fn is_three(d: &u32) -> bool {
+    *d == 3
+}
+
+impl Domain {
+    /// The axes a scene models: x, y (and z in 3-D).
+    pub fn axes(&self) -> std::ops::Range<usize> {
+        0..self.dimensions.clamp(2, 3) as usize
+    }
+
+    pub fn is_2d(&self) -> bool {
+        self.dimensions == 2
+    }
+}
+
+/// A vector given with 3 components, or with 2 (then z = 0): a 2-D scene's points, velocities
+/// and directions lie in the x-y plane. Always written back with 3.
+mod xyz {
+    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+
+    pub fn serialize<S: Serializer>(v: &[f64; 3], s: S) -> Result<S::Ok, S::Error> {
+        serde::Serialize::serialize(v, s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+        let v = Vec::<f64>::deserialize(d)?;
+        match v[..] {
+            [x, y] => Ok([x, y, 0.0]),
+            [x, y, z] => Ok([x, y, z]),
+            _ => Err(D::Error::custom(format!("a vector of {} numbers; give [x, y, z] (or [x, y] in a 2-D scene)", v.len()))),
+        }
+    }
+}
+
+/// Optional form of [`xyz`].
+mod xyz_opt {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &Option<[f64; 3]>, s: S) -> Result<S::Ok, S::Error> {
+        serde::Serialize::serialize(v, s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 3]>, D::Error> {
+        #[derive(Deserialize)]
+        struct W(#[serde(with = "super::xyz")] [f64; 3]);
+        Ok(Option::<W>::deserialize(d)?.map(|w| w.0))
+    }
+}
+
+/// [`xyz`] for the periodic flags (a missing z is `false`).
+mod xyz_bool {
+    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+
+    pub fn serialize<S: Serializer>(v: &[bool; 3], s: S) -> Result<S::Ok, S::Error> {
+        serde::Serialize::serialize(v, s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[bool; 3], D::Error> {
+        let v = Vec::<bool>::deserialize(d)?;
+        match v[..] {
+            [x, y] => Ok([x, y, false]),
+            [x, y, z] => Ok([x, y, z]),
+            _ => Err(D::Error::custom(format!("{} flags; give [x, y, z] (or [x, y] in a 2-D scene)", v.len()))),
+        }
+    }
 }
 
 /// Gravity, either as a vector or as a magnitude tilted about the z axis (the thesis's
@@ -58,7 +140,7 @@ pub struct Domain {
 #[serde(deny_unknown_fields)]
 pub struct Gravity {
     /// Acceleration vector [m/s^2]. Mutually exclusive with `magnitude`/`tilt_deg`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "xyz_opt")]
     pub vector: Option<[f64; 3]>,
     /// Magnitude [m/s^2]; gravity points along -y rotated by `tilt_deg` towards +x.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -122,9 +204,11 @@ impl Default for Material {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct FluidBlock {
+    #[serde(with = "xyz")]
     pub min: [f64; 3],
+    #[serde(with = "xyz")]
     pub max: [f64; 3],
-    #[serde(default)]
+    #[serde(default, with = "xyz")]
     pub velocity: [f64; 3],
     /// Snow volume fraction phi in [0, 1] of a mixture scene (default 1: pure snow). Only
     /// with a `[mixture]` section.
@@ -153,7 +237,7 @@ pub struct Release {
     /// Release thickness [m], measured normal to the terrain (AvaFrame's convention).
     pub thickness: f64,
     /// Initial velocity [m/s].
-    #[serde(default)]
+    #[serde(default, with = "xyz")]
     pub velocity: [f64; 3],
     /// Snow volume fraction of a mixture scene (default 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -250,7 +334,9 @@ impl Terrain {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Plane {
+    #[serde(with = "xyz")]
     pub point: [f64; 3],
+    #[serde(with = "xyz")]
     pub normal: [f64; 3],
 }
 
@@ -357,7 +443,7 @@ pub struct Output {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub diagnostics_every: Option<f64>,
     /// Direction along which `front_position` is measured.
-    #[serde(default = "default_front")]
+    #[serde(default = "default_front", with = "xyz")]
     pub front_direction: [f64; 3],
     /// Mixture scenes: particles with phi at least this are the dense core
     /// (`core_front`). Default: half the largest initial phi.

@@ -30,15 +30,22 @@ fn vec3(key: &str, v: [f64; 3]) -> Check {
 
 pub(super) fn validate(s: &Scene) -> Check {
     let d = &s.domain;
+    if d.dimensions != 2 && d.dimensions != 3 {
+        return Err(format!("domain.dimensions = {}: give 3 (a volume) or 2 (the x-y plane)", d.dimensions));
+    }
     vec3("domain.min", d.min)?;
     vec3("domain.max", d.max)?;
-    for a in 0..3 {
+    for a in d.axes() {
         if d.max[a] <= d.min[a] {
+            let hint = if a == 2 { "; for a scene in the x-y plane set domain.dimensions = 2" } else { "" };
             return Err(format!(
-                "domain.max[{a}] = {} must be greater than domain.min[{a}] = {}",
+                "domain.max[{a}] = {} must be greater than domain.min[{a}] = {}{hint}",
                 d.max[a], d.min[a]
             ));
         }
+    }
+    if d.is_2d() {
+        in_plane(s)?;
     }
 
     let g = &s.gravity;
@@ -108,7 +115,7 @@ pub(super) fn validate(s: &Scene) -> Check {
         if let Some(phi) = b.phi {
             range(&format!("fluid[{i}].phi"), phi, 0.0, 1.0, false, "snow volume fraction: 0 is air, 1 is snow")?;
         }
-        for a in 0..3 {
+        for a in d.axes() {
             if b.max[a] <= b.min[a] {
                 return Err(format!(
                     "fluid[{i}].max[{a}] = {} must be greater than fluid[{i}].min[{a}] = {}",
@@ -281,5 +288,37 @@ pub(super) fn terrain(s: &Scene) -> Check {
             d.min[1], d.max[1]
         ));
     }
+    Ok(())
+}
+
+/// A 2-D scene lives in the x-y plane: every point, velocity and direction has z = 0 (or
+/// only two components), gravity included, and z is neither periodic nor a wall.
+fn in_plane(s: &Scene) -> Check {
+    let flat = |key: &str, v: [f64; 3]| -> Check {
+        if v[2] != 0.0 {
+            return Err(format!("{key}[2] = {}: a 2-D scene (domain.dimensions = 2) lives in the x-y plane; give [x, y] or z = 0", v[2]));
+        }
+        Ok(())
+    };
+    let d = &s.domain;
+    flat("domain.min", d.min)?;
+    flat("domain.max", d.max)?;
+    if d.periodic[2] {
+        return Err("domain.periodic[2]: a 2-D scene has no z axis to wrap; give periodic = [x, y]".into());
+    }
+    flat("gravity.vector", s.gravity.acceleration())?;
+    for (i, b) in s.fluid.iter().enumerate() {
+        flat(&format!("fluid[{i}].min"), b.min)?;
+        flat(&format!("fluid[{i}].max"), b.max)?;
+        flat(&format!("fluid[{i}].velocity"), b.velocity)?;
+    }
+    for (i, r) in s.release.iter().enumerate() {
+        flat(&format!("release[{i}].velocity"), r.velocity)?;
+    }
+    for (i, p) in s.walls.plane.iter().enumerate() {
+        flat(&format!("walls.plane[{i}].point"), p.point)?;
+        flat(&format!("walls.plane[{i}].normal"), p.normal)?;
+    }
+    flat("output.front_direction", s.output.front_direction)?;
     Ok(())
 }

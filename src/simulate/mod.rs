@@ -207,6 +207,8 @@ fn run_metadata(
     put("fluid_particles", res.fluid_particles.to_string());
     put("boundary_particles", res.wall_particles.to_string());
     put("particle_spacing", format!("{}", res.params.dx));
+    // 3, or 2 for a scene in the x-y plane (z = 0, masses and energies per metre of depth).
+    put("dimensions", res.params.dimensions.to_string());
     put("created", iso8601(created));
     m
 }

@@ -85,7 +85,7 @@ impl ThesisSolver {
             None => (0.0, 0.0),
         };
         let mut s = ThesisSolver {
-            kernel: Mueller { s: 2.0 * params.h },
+            kernel: Mueller { s: 2.0 * params.h, dims: params.dimensions },
             nu_bar,
             mu0,
             pos: res.fluid_pos.clone(),

@@ -78,7 +78,7 @@ pub(super) fn place(scene: &Scene, lat: &Lattice, surfaces: &Surfaces) -> Result
         for j in 0..n_axis[1] as i64 {
             for i in 0..n_axis[0] as i64 {
                 let x = [lattice(0, i), lattice(1, j), lattice(2, k)];
-                let block = scene.fluid.iter().find(|b| (0..3).all(|a| x[a] >= b.min[a] && x[a] < block_max(b, a)));
+                let block = scene.fluid.iter().find(|b| d.axes().all(|a| x[a] >= b.min[a] && x[a] < block_max(b, a)));
                 if block.is_none() && !ambient && releases.is_empty() {
                     continue;
                 }

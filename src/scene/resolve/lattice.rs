@@ -15,6 +15,8 @@ const MAX_CELLS: u64 = 1 << 26;
 /// The spacing, lattice and neighbour grid of a scene, before any particle is placed.
 #[derive(Clone, Debug)]
 pub(super) struct Lattice {
+    /// 3, or 2: the scene's axes are x, y (z is the one plane z = 0).
+    pub dims: usize,
     pub dx: f64,
     /// `domain.max` snapped to whole layers.
     pub dmax: [f64; 3],
@@ -30,9 +32,17 @@ pub(super) struct Lattice {
 
 impl Lattice {
     /// Coordinate along axis `a` of lattice index `i`: layer centres from `domain.min`
-    /// (`dmin`), negative indices outside it.
+    /// (`dmin`), negative indices outside it; 0 on the z axis of a 2-D scene.
     pub fn coord(&self, dmin: &[f64; 3], a: usize, i: i64) -> f64 {
+        if a >= self.dims {
+            return 0.0;
+        }
         dmin[a] + (i as f64 + 0.5) * self.dx
+    }
+
+    /// Whether axis `a` ends in walls: a modelled axis that does not wrap.
+    pub fn walled(&self, periodic: &[bool; 3], a: usize) -> bool {
+        a < self.dims && !periodic[a]
     }
 }
 
@@ -95,16 +105,19 @@ fn lattice_of(scene: &Scene) -> Result<Lattice> {
     // periodic seams sit on the lattice), moving `domain.max` by at most dx/2; dx itself is
     // never changed, so fluid blocks keep the size the scene gives them.
     // With ambient air the whole domain is fluid, and `particles` counts all of it.
+    // In 2-D the "volume" is an area and `particles` counts particles in the plane.
     let ambient = scene.mixture.as_ref().is_some_and(|m| m.ambient_air);
+    let dims = d.axes().len();
+    let root = |v: f64| if dims == 2 { v.sqrt() } else { v.cbrt() };
     let dx = match (scene.resolution.spacing, scene.resolution.particles) {
         (Some(dx), _) => dx,
-        (None, Some(n)) if ambient => ((0..3).map(|a| d.max[a] - d.min[a]).product::<f64>() / n as f64).cbrt(),
-        (None, Some(n)) => (fluid_volume(scene) / n as f64).cbrt(),
+        (None, Some(n)) if ambient => root(d.axes().map(|a| d.max[a] - d.min[a]).product::<f64>() / n as f64),
+        (None, Some(n)) => root(fluid_volume(scene) / n as f64),
         (None, None) => unreachable!("validated"),
     };
     let mut dmax = d.max;
-    let mut n_axis = [0u64; 3];
-    for a in 0..3 {
+    let mut n_axis = [1u64; 3];
+    for a in d.axes() {
         let len = d.max[a] - d.min[a];
         let layers = (len / dx).round().max(1.0);
         n_axis[a] = layers as u64;
@@ -112,12 +125,12 @@ fn lattice_of(scene: &Scene) -> Result<Lattice> {
     }
 
     let h = num.smoothing_ratio * dx;
-    let kernel = Kernel::new(num.kernel, h);
+    let kernel = Kernel::new(num.kernel, h, dims as u32);
     let support = kernel.support();
     let wall_layers = (support / dx - 1e-9).ceil() as u32;
     let thickness = wall_layers as f64 * dx;
 
-    for a in 0..3 {
+    for a in d.axes() {
         if d.periodic[a] && dmax[a] - d.min[a] < 2.0 * support {
             return Err(Error::input(format!(
                 "domain: periodic axis {a} is {:.4} m long, less than two kernel supports (2 x {:.4} m) at spacing {:.4} m; make the domain longer on that axis or use more particles",
@@ -129,7 +142,12 @@ fn lattice_of(scene: &Scene) -> Result<Lattice> {
     // Neighbour grid.
     let mut grid = Grid { origin: [0.0; 3], cell: [0.0; 3], dims: [0; 3] };
     for a in 0..3 {
-        if d.periodic[a] {
+        if a >= dims {
+            // The plane z = 0 of a 2-D scene: one cell, centred on it.
+            grid.origin[a] = -0.5 * support;
+            grid.cell[a] = support;
+            grid.dims[a] = 1;
+        } else if d.periodic[a] {
             let len = dmax[a] - d.min[a];
             let n = (len / support).floor().max(1.0);
             grid.origin[a] = d.min[a];
@@ -150,14 +168,16 @@ fn lattice_of(scene: &Scene) -> Result<Lattice> {
             grid.cell_count()
         )));
     }
-    Ok(Lattice { dx, dmax, n_axis, h, kernel, wall_layers, thickness, grid, ambient })
+    Ok(Lattice { dims, dx, dmax, n_axis, h, kernel, wall_layers, thickness, grid, ambient })
 }
 
-/// Total volume of the fluid blocks and release areas (overlaps counted twice; only used
-/// to pick dx). A release holds its area on the slope times its thickness: the map area
+/// Total volume of the fluid blocks and release areas (their area in 2-D; overlaps counted
+/// twice; only used to pick dx). A release holds its area on the slope times its
+/// thickness: the map area
 /// over the surface normal's y component, taken at the middle of its bounding box.
 fn fluid_volume(scene: &Scene) -> f64 {
-    let blocks: f64 = scene.fluid.iter().map(|b| (0..3).map(|a| b.max[a] - b.min[a]).product::<f64>()).sum();
+    let axes = scene.domain.axes();
+    let blocks: f64 = scene.fluid.iter().map(|b| axes.clone().map(|a| b.max[a] - b.min[a]).product::<f64>()).sum();
     let dem = scene.terrain.as_ref().and_then(|t| t.grid.as_ref());
     let releases: f64 = scene
         .release

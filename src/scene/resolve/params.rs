@@ -16,7 +16,7 @@ use crate::{Error, Result};
 /// placed fluid's phi range, the thesis formulation's fixed step, and the per-particle
 /// volume and mass at rest density on the lattice.
 pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Params> {
-    let Lattice { dx, dmax, h, kernel, wall_layers, grid, ambient, .. } = lat;
+    let Lattice { dims, dx, dmax, h, kernel, wall_layers, grid, ambient, .. } = lat;
     let d = &scene.domain;
     let num = &scene.numerics;
     let g = scene.gravity.acceleration();
@@ -45,6 +45,7 @@ pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Param
     };
     let max_speed = num.max_speed.unwrap_or(c0);
     Ok(Params {
+        dimensions: dims as u32,
         dx,
         kernel: num.kernel,
         h,

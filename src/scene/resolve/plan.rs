@@ -38,7 +38,7 @@ pub(super) fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
         inside
     } else {
         let per_block = |b: &FluidBlock| -> u64 {
-            (0..3)
+            d.axes()
                 .map(|a| {
                     let len = b.max[a].min(lat.dmax[a]) - b.min[a].max(d.min[a]);
                     if len > 0.0 { ((len / dx).ceil() + 1.0).min(lat.n_axis[a] as f64) as u64 } else { 0 }
@@ -65,11 +65,13 @@ pub(super) fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
         (blocks + releases).min(inside)
     };
     let layers = lat.wall_layers as u64;
-    let padded: u64 = (0..3).map(|a| if d.periodic[a] { lat.n_axis[a] } else { lat.n_axis[a] + 2 * layers }).product();
+    let padded_axis = |a: usize| if lat.walled(&d.periodic, a) { lat.n_axis[a] + 2 * layers } else { lat.n_axis[a] };
+    let padded: u64 = (0..3).map(padded_axis).product();
     // A plane's section of the padded box projects onto each face of the box with the
     // factor |n_a|, so its area is at most min_a(face_a / |n_a|) (in lattice cells, with a
     // row of slack on each side for the plane's own lattice).
-    let face = |a: usize| (0..3).filter(|&b| b != a).map(|b| (lat.n_axis[b] + 2 * layers + 2) as f64).product::<f64>();
+    // (In 2-D the z axis has one layer and no slack: a plane is a line, one row deep.)
+    let face = |a: usize| (0..3).filter(|&b| b != a).map(|b| if b < lat.dims { (lat.n_axis[b] + 2 * layers + 2) as f64 } else { 1.0 }).product::<f64>();
     let planes: u64 = scene
         .walls
         .plane
@@ -84,7 +86,7 @@ pub(super) fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
     // wall over the steepest cell's normal.
     let terrain: u64 = match scene.terrain.as_ref().and_then(|t| t.grid.as_ref()) {
         Some(_) => {
-            let columns: u64 = [0, 2].iter().map(|&a| if d.periodic[a] { lat.n_axis[a] } else { lat.n_axis[a] + 2 * layers }).product();
+            let columns: u64 = [0, 2].into_iter().map(padded_axis).product();
             columns * ((layers as f64 / steepest).ceil() as u64 + 1)
         }
         None => 0,

@@ -27,11 +27,11 @@ pub(super) fn place(scene: &Scene, lat: &Lattice, surfaces: &Surfaces) -> Vec<[f
 }
 
 /// The range of lattice indices along axis `a` that walls may occupy: the interior on a
-/// periodic axis (its seam needs no wall), the interior and `wall_layers` beyond each face
-/// otherwise.
+/// periodic axis (its seam needs no wall) and on the z axis of a 2-D scene (its one plane),
+/// the interior and `wall_layers` beyond each face otherwise.
 fn index_range(d: &Domain, lat: &Lattice, a: usize) -> (i64, i64) {
     let (n_axis, wall_layers) = (lat.n_axis, lat.wall_layers);
-    if d.periodic[a] { (0, n_axis[a] as i64) } else { (-(wall_layers as i64), n_axis[a] as i64 + wall_layers as i64) }
+    if lat.walled(&d.periodic, a) { (-(wall_layers as i64), n_axis[a] as i64 + wall_layers as i64) } else { (0, n_axis[a] as i64) }
 }
 
 /// Box walls: lattice points outside the interior on a non-periodic axis, within the
@@ -45,7 +45,7 @@ fn box_walls(d: &Domain, lat: &Lattice, surfaces: &Surfaces, out: &mut Vec<[f64;
         for j in ry.0..ry.1 {
             for i in rx.0..rx.1 {
                 let idx = [i, j, k];
-                let outside = (0..3).any(|a| !d.periodic[a] && (idx[a] < 0 || idx[a] >= n_axis[a] as i64));
+                let outside = (0..3).any(|a| lat.walled(&d.periodic, a) && (idx[a] < 0 || idx[a] >= n_axis[a] as i64));
                 if !outside {
                     continue;
                 }
@@ -67,9 +67,15 @@ fn box_walls(d: &Domain, lat: &Lattice, surfaces: &Surfaces, out: &mut Vec<[f64;
 /// direction so the seam matches.
 fn plane_lattice(p0: [f64; 3], n: [f64; 3], d: &Domain, lat: &Lattice, out: &mut Vec<[f64; 3]>) {
     let (dx, layers, thickness) = (lat.dx, lat.wall_layers, lat.thickness);
-    let (dmin, dmax, periodic) = (&d.min, &lat.dmax, &d.periodic);
+    // The z axis of a 2-D scene is laid out as a periodic one of a single layer centred on
+    // z = 0: the plane's lattice is then one row, its line in the x-y plane.
+    let flat = lat.dims == 2;
+    let dmin = if flat { [d.min[0], d.min[1], -0.5 * dx] } else { d.min };
+    let dmax = if flat { [lat.dmax[0], lat.dmax[1], 0.5 * dx] } else { lat.dmax };
+    let periodic = if flat { [d.periodic[0], d.periodic[1], true] } else { d.periodic };
+    let (dmin, dmax, periodic) = (&dmin, &dmax, &periodic);
     let axes = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-    let periodic_in_plane = (0..3).find(|&a| periodic[a] && dot(axes[a], n).abs() < 1e-9);
+    let periodic_in_plane = if flat { Some(2) } else { (0..3).find(|&a| periodic[a] && dot(axes[a], n).abs() < 1e-9) };
     let t2 = match periodic_in_plane {
         Some(a) => axes[a],
         None => {

@@ -1,7 +1,7 @@
 //! Neighbour search on the CPU over the uniform grid of [`crate::solver::grid`]: particles
 //! are stably sorted by cell key, each cell's particles are a contiguous range, and a
-//! particle's neighbours are found in the 27 surrounding cells (fewer on a periodic axis
-//! with under three cells).
+//! particle's neighbours are found in the 27 surrounding cells (the 9 of the plane in a
+//! 2-D scene, fewer on a periodic axis with under three cells).
 //!
 //! The fluid's neighbours are searched once per step, in `density`, and kept in
 //! [`NeighborLists`] for `forces`; every pass visits a particle's neighbours in the same
@@ -12,11 +12,12 @@
 use crate::model::{Grid, Params};
 use crate::solver::grid::CellIndex;
 
-/// Offsets to visit along one axis: all three, unless a periodic axis has fewer than
-/// three cells (then each cell once).
+/// Offsets to visit along one axis: all three, unless the axis has one cell (z of a 2-D
+/// scene, where the walk is the 9 cells of the plane) or is periodic with two (then each
+/// cell once).
 fn axis_offsets(grid: &Grid, periodic: bool, axis: usize) -> &'static [i32] {
     match (periodic, grid.dims[axis]) {
-        (true, 1) => &[0],
+        (_, 1) => &[0],
         (true, 2) => &[0, 1],
         _ => &[-1, 0, 1],
     }

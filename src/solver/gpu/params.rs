@@ -76,8 +76,9 @@ impl GpuParams {
         let mut off_lo = [-1i32; 4];
         let mut off_hi = [1i32; 4];
         for a in 0..3 {
-            // Mirrors axis_offsets in src/solver/cpu/neighbors.rs.
-            if p.periodic[a] && g.dims[a] < 3 {
+            // Mirrors axis_offsets in src/solver/cpu/neighbors.rs: one cell (z in 2-D) or
+            // a periodic axis of two is walked once per cell.
+            if g.dims[a] == 1 || (p.periodic[a] && g.dims[a] < 3) {
                 off_lo[a] = 0;
                 off_hi[a] = g.dims[a] as i32 - 1;
             }
