@@ -26,9 +26,10 @@ fn rows<'a>(v: &'a serde_json::Value, study: &str) -> Vec<&'a serde_json::Value>
 fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
     let dir = tempfile::tempdir().unwrap();
     let v = bench(dir.path(), &["validation", "--backend", "cpu"]);
-    // dam-break: 2 resolutions + 5 variants (thesis is CPU only); hydrostatic 2 + 1;
-    // diffusion 2 + 1.
+    // dam-break: 2 resolutions + 5 variants (thesis is CPU only); dimensions: 2-D and
+    // slab at one resolution; hydrostatic 2 + 1; diffusion 2 + 1.
     assert_eq!(rows(&v, "dam-break").len(), 7);
+    assert_eq!(rows(&v, "dimensions").len(), 2);
     assert_eq!(rows(&v, "hydrostatic").len(), 3);
     assert_eq!(rows(&v, "diffusion").len(), 3);
     for r in v.as_array().unwrap() {
@@ -54,14 +55,15 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
     assert!(base[1] < base[0], "diffusion error falls with resolution: {base:?}");
     let md = std::fs::read_to_string(dir.path().join("out/bench.md")).unwrap();
     assert!(md.contains("| variant | backend | n |") && md.contains("observed convergence order"));
-    for s in ["dam-break", "hydrostatic", "diffusion"] {
+    assert!(md.contains("2-D against the periodic slab") && md.contains("| cpu | 8 | 8.0 |"), "the 2-D/slab ratios: {md}");
+    for s in ["dam-break", "dimensions", "hydrostatic", "diffusion"] {
         for p in ["pareto", "convergence"] {
             let f = dir.path().join(format!("out/{s}-{p}.png"));
             assert!(std::fs::metadata(&f).map(|m| m.len() > 1000).unwrap_or(false), "{} written", f.display());
         }
     }
     let csv = std::fs::read_to_string(dir.path().join("out/bench.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 13);
+    assert_eq!(csv.lines().count(), 1 + 15);
 }
 
 #[test]

@@ -1,13 +1,17 @@
 //! Hydrostatic tank on the GPU path (lavapipe in CI): after the start-up sound waves decay,
 //! the pressure must follow p = rho0 g (H - y), and mass must be exact.
+//!
+//! The tank is a 2-D case, so it runs in 2-D (examples/hydrostatic_2d.toml): 40 particles
+//! over the depth in 1600 particles, where the 3-D slab of examples/hydrostatic.toml had 20
+//! in 2400 (the slab still runs in `powder check`'s goldens and in tests/dimensions.rs).
 mod common;
 
 use common::*;
 use powder::scene::resolve::Overrides;
 
 #[test]
-fn pressure_profile_is_hydrostatic() {
-    let text = scene_text("hydrostatic.toml", &[]);
+fn pressure_profile_is_hydrostatic_in_2d() {
+    let text = scene_text("hydrostatic_2d.toml", &[]);
     let res = resolve(&text, &Overrides::default());
     let dir = tempfile::tempdir().unwrap();
     let log = run_to_log(Which::Gpu, &res, &text, dir.path(), "hydrostatic");
@@ -32,7 +36,8 @@ fn pressure_profile_is_hydrostatic() {
         }
     }
     // Floor pressure: particles in the lowest layer, compared with rho g (H - y) at their
-    // height. 3 %: the issue's bound; WCSPH with c0 = 10 v_max compresses ~0.5 %.
+    // height. 2 %: the bound the 2-D issue sets (the slab's was 3 %); WCSPH with
+    // c0 = 10 v_max compresses ~0.5 %, and a missing gradient lattice factor costs 3 %.
     let bottom: Vec<usize> = (0..n).filter(|&i| y_mean[i] < p.dx).collect();
     assert!(!bottom.is_empty());
     let floor_err = bottom
@@ -41,7 +46,7 @@ fn pressure_profile_is_hydrostatic() {
         .sum::<f64>()
         / bottom.len() as f64;
     eprintln!("floor pressure error {:.3} % of rho g H", floor_err * 100.0);
-    assert!(floor_err.abs() < 0.03, "floor pressure off by {:.2} % of rho g H", floor_err * 100.0);
+    assert!(floor_err.abs() < 0.02, "floor pressure off by {:.2} % of rho g H", floor_err * 100.0);
 
     // Linear profile: layer means (one lattice layer each) against rho g (H - y), below the
     // surface layers where the clamped summation density is deficient by construction.

@@ -1,6 +1,8 @@
 //! Plane Poiseuille flow on the GPU path: laminar viscosity (Morris form) and no-slip
 //! walls (Adami ghost velocities) against the analytic start-up solution (Morris, Fox & Zhu
-//! 1997, eq. 22). Setup in examples/poiseuille.toml.
+//! 1997, eq. 22), in 2-D as Morris et al. ran it: examples/poiseuille_2d.toml, 40 particles
+//! across the channel in 320 particles (the 3-D slab of examples/poiseuille.toml had 20
+//! across in 1280; it still runs in `powder check`'s goldens).
 mod common;
 
 use common::*;
@@ -20,7 +22,7 @@ fn analytic(y: f64, t: f64, g: f64, nu: f64, height: f64) -> f64 {
 
 #[test]
 fn velocity_profile_matches_the_series_solution() {
-    let text = scene_text("poiseuille.toml", &[]);
+    let text = scene_text("poiseuille_2d.toml", &[]);
     let res = resolve(&text, &Overrides { until: Some(0.6), frame_every: Some(0.15), ..Default::default() });
     let dir = tempfile::tempdir().unwrap();
     let log = run_to_log(Which::Gpu, &res, &text, dir.path(), "poiseuille");
@@ -44,7 +46,7 @@ fn velocity_profile_matches_the_series_solution() {
             worst = worst.max((u - ua).abs() / u_peak);
         }
         eprintln!("t = {:.2} s: worst layer error {:.2} % of the steady peak", f.t, worst * 100.0);
-        // 1 % (measured 0.43 % at 20 particles across): without the rest-lattice
+        // 1 % (the slab measured 0.43 % at 20 particles across): without the rest-lattice
         // normalisation of the Laplacian the flow runs 4 % fast at h/dx = 1.3; a free-slip
         // wall or a missing factor 2 in the viscous term gives tens of percent.
         assert!(worst < 0.01, "velocity profile off by {:.2} % of the peak at t = {}", worst * 100.0, f.t);

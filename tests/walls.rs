@@ -8,12 +8,40 @@ use powder::scene::{Gravity, resolve::Overrides};
 /// A block released on a frictionless slope: with free-slip walls the only force along
 /// the slope is gravity, so the centre of mass moves s = g sin(theta) t^2 / 2 along it,
 /// whatever the block does inside (pressure and viscosity are pairwise and cancel).
+///
+/// The slide is a 2-D case, so it runs in 2-D: examples/inclined_slide.toml's scene in the
+/// x-y plane, where the slope is a line of wall particles, at twice the slab's resolution
+/// (dx = 2.5 mm, ~800 particles where the slab had ~900 at 5 mm; the slab's slope stays
+/// covered by tests/terrain.rs and the kernel-sum test below).
 #[test]
-fn block_slides_down_a_frictionless_slope() {
-    let text = scene_text("inclined_slide.toml", &[]);
-    let res = resolve(&text, &Overrides::default());
+fn block_slides_down_a_frictionless_slope_in_2d() {
+    let text = r#"
+name = "inclined_slide_2d"
+[domain]
+dimensions = 2
+min = [0.0, 0.0]
+max = [0.6, 0.4]
+[gravity]
+vector = [0.0, -9.81]
+[walls]
+slip = "free-slip"
+[[walls.plane]]
+point = [0.0, 0.3]
+normal = [0.5, 0.8660254037844386]
+[[fluid]]
+min = [0.1, 0.15]
+max = [0.18, 0.3]
+[resolution]
+spacing = 0.0025
+[numerics]
+artificial_viscosity = 0.02
+[output]
+end_time = 0.1
+frame_every = 0.01
+"#;
+    let res = resolve(text, &Overrides::default());
     let dir = tempfile::tempdir().unwrap();
-    let log = run_to_log(Which::Gpu, &res, &text, dir.path(), "slide");
+    let log = run_to_log(Which::Gpu, &res, text, dir.path(), "slide_2d");
     let frames = log.frames().unwrap();
     let theta = 30f64.to_radians();
     let down = [theta.cos(), -theta.sin()];
@@ -22,14 +50,15 @@ fn block_slides_down_a_frictionless_slope() {
         f.position.iter().map(|x| x[0] as f64 * down[0] + x[1] as f64 * down[1]).sum::<f64>() / n
     };
     let s0 = com(&frames[0]);
-    let g = 9.81;
     for f in frames.iter().filter(|f| f.t >= 0.04) {
+        assert!(f.position.iter().all(|x| x[2] == 0.0), "a particle left the plane z = 0");
         let s = com(f) - s0;
-        let expect = 0.5 * g * theta.sin() * f.t * f.t;
-        eprintln!("t = {:.3}: slid {:.5} m, frictionless {:.5} m ({:+.2} %)", f.t, s, expect, (s / expect - 1.0) * 100.0);
-        // 1 % (measured 0.3 %): the wall lattice is aligned with the slope but the fluid
-        // lattice is not, so each particle feels a small tangential wall force that only
-        // averages out; a wrongly oriented or no-slip wall costs tens of percent.
+        let expect = 0.5 * 9.81 * theta.sin() * f.t * f.t;
+        eprintln!("2-D t = {:.3}: slid {:.5} m, frictionless {:.5} m ({:+.2} %)", f.t, s, expect, (s / expect - 1.0) * 100.0);
+        // 1 % (measured 0.19 %; the slab measured 0.3 %): the wall lattice is aligned with
+        // the slope but the fluid lattice is not, so each particle feels a small tangential
+        // wall force that only averages out; a wrongly oriented or no-slip wall costs tens
+        // of percent.
         assert!((s / expect - 1.0).abs() < 0.01, "slid {s} m at t = {}, frictionless {expect} m", f.t);
     }
 }

@@ -41,7 +41,7 @@ pub enum Backends {
 }
 
 #[derive(clap::Args, Debug)]
-#[command(after_help = "Studies: validation (all), dam-break, hydrostatic, diffusion (--list says what \
+#[command(after_help = "Studies: validation (all), dam-break, dimensions, hydrostatic, diffusion (--list says what \
 each varies). Writes OUT/bench.md, OUT/bench.csv, OUT/bench.json and OUT/<study>-pareto.png, \
 OUT/<study>-convergence.png. Timings are this machine's wall clock; compare ratios within one run.")]
 pub struct BenchArgs {
@@ -352,6 +352,9 @@ pub fn markdown(results: &[RunResult]) -> String {
             })
             .collect();
         o.push_str(&format!("\nobserved convergence order (slope of log error vs log dx, base series): {}\n\n", orders.join(", ")));
+        if s == "dimensions" {
+            o.push_str(&dimension_ratios(&rows));
+        }
         // Per-pass shares of the finest base run on each backend.
         for b in &backends {
             let Some(r) = rows.iter().filter(|r| r.series && r.backend == *b).max_by_key(|r| r.across) else { continue };
@@ -366,6 +369,32 @@ pub fn markdown(results: &[RunResult]) -> String {
             o.push_str(&format!("; {:.3} ms/step\n\n", total * 1e3));
         }
     }
+    o
+}
+
+/// The `dimensions` study's comparison: for each backend and resolution, what the slab
+/// costs over the 2-D run (particles, wall time, particle-steps/s) and both errors.
+fn dimension_ratios(rows: &[&RunResult]) -> String {
+    let mut o = String::from("2-D against the periodic slab, same particles across the column (ratios within this run):\n\n");
+    o.push_str("| backend | n | particles slab / 2-D | wall s 2-D | wall s slab | speed-up | particle-steps/s 2-D | slab | error 2-D | error slab |\n");
+    o.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
+    for flat in rows.iter().filter(|r| r.variant == "2d") {
+        let Some(slab) = rows.iter().find(|r| r.variant == "slab" && r.backend == flat.backend && r.across == flat.across) else { continue };
+        o.push_str(&format!(
+            "| {} | {} | {:.1} | {:.2} | {:.2} | {:.1}x | {} | {} | {} | {} |\n",
+            flat.backend,
+            flat.across,
+            slab.fluid_particles as f64 / flat.fluid_particles.max(1) as f64,
+            flat.wall_seconds,
+            slab.wall_seconds,
+            slab.wall_seconds / flat.wall_seconds.max(1e-9),
+            sig(flat.particle_steps_per_second, 4),
+            sig(slab.particle_steps_per_second, 4),
+            sig(flat.error, 4),
+            sig(slab.error, 4)
+        ));
+    }
+    o.push('\n');
     o
 }
 

@@ -65,14 +65,16 @@ impl Case {
 }
 
 /// Study names, for `--list` and error messages.
-pub const STUDIES: [(&str, &str); 4] = [
+pub const STUDIES: [(&str, &str); 5] = [
     ("validation", "all of the below"),
     ("dam-break", "Martin & Moyce dam break: resolution, kernel, smoothing ratio, CFL, viscosity, formulation, backend"),
+    ("dimensions", "the dam break in 2-D against its 3-D periodic slab (8 layers) at equal in-plane resolution: speed and error"),
     ("hydrostatic", "tank at rest: resolution, CFL, backend"),
     ("diffusion", "Fick mixing of a phi step vs erf: resolution, mixture terms, backend"),
 ];
 
 const DAM_BREAK: &str = include_str!("../../examples/dam_break.toml");
+const DAM_BREAK_2D: &str = include_str!("../../examples/dam_break_2d.toml");
 const HYDROSTATIC: &str = include_str!("../../examples/hydrostatic.toml");
 
 fn parse(text: &str, name: &str) -> Scene {
@@ -169,6 +171,43 @@ fn dam_break(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     cases("dam-break", backends, &series, &make, &variants, until, &|_| Metric::DamBreakFront { a })
 }
 
+/// The slab's depth in spacings in the `dimensions` study: the dam-break study's 8 layers
+/// (a support 2h at h/dx = 1.6 spans 6.4 of them; the bundled slab, 7 at a/20).
+pub const SLAB_LAYERS: u32 = 8;
+
+/// The dam break in 2-D (examples/dam_break_2d.toml, variant `2d`, the series) and as the
+/// periodic slab of examples/dam_break.toml [`SLAB_LAYERS`] deep (variant `slab`), at the
+/// same particles across the column, to T = 1.2 (smoke), 2 (small), 3 (full). What the
+/// table compares per resolution: wall time to T, particle-steps/s and the front's error.
+fn dimensions(size: Size, backends: &[BackendKind]) -> Vec<Case> {
+    let flat = parse(DAM_BREAK_2D, "examples/dam_break_2d.toml");
+    let slab_base = parse(DAM_BREAK, "examples/dam_break.toml");
+    let a = flat.fluid[0].max[0] - flat.fluid[0].min[0];
+    let at = |base: &Scene, n: u32| {
+        let mut s = base.clone();
+        s.resolution.spacing = Some(a / n as f64);
+        s.resolution.particles = None;
+        s
+    };
+    let t_of = |big_t: f64| big_t / (2.0 * 9.81 / a).sqrt();
+    let (series, until) = match size {
+        Size::Smoke => (vec![8], t_of(1.2)),
+        Size::Small => (vec![10, 20], t_of(2.0)),
+        Size::Full => (vec![10, 20, 40], t_of(3.0)),
+    };
+    let mut out = Vec::new();
+    for &b in backends {
+        for &n in &series {
+            let metric = Metric::DamBreakFront { a };
+            out.push(Case { study: "dimensions", variant: "2d".into(), scene: at(&flat, n), backend: b, across: n, series: true, until, metric });
+            let mut s = at(&slab_base, n);
+            slab(&mut s, a / n as f64, SLAB_LAYERS);
+            out.push(Case { study: "dimensions", variant: "slab".into(), scene: s, backend: b, across: n, series: false, until, metric });
+        }
+    }
+    out
+}
+
 fn hydrostatic(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     let base = parse(HYDROSTATIC, "examples/hydrostatic.toml");
     let depth = base.fluid[0].max[1] - base.fluid[0].min[1];
@@ -254,8 +293,9 @@ fn diffusion(size: Size, backends: &[BackendKind]) -> Vec<Case> {
 /// The cases of a study, or `None` for an unknown name.
 pub fn study(name: &str, size: Size, backends: &[BackendKind]) -> Option<Vec<Case>> {
     Some(match name {
-        "validation" => [dam_break(size, backends), hydrostatic(size, backends), diffusion(size, backends)].concat(),
+        "validation" => [dam_break(size, backends), dimensions(size, backends), hydrostatic(size, backends), diffusion(size, backends)].concat(),
         "dam-break" => dam_break(size, backends),
+        "dimensions" => dimensions(size, backends),
         "hydrostatic" => hydrostatic(size, backends),
         "diffusion" => diffusion(size, backends),
         _ => return None,
