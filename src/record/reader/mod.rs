@@ -184,6 +184,19 @@ impl LogReader {
         self.attachment(super::ATTACHMENT_RESOLVED_SCENE).and_then(|b| serde_json::from_slice(&b).ok())
     }
 
+    /// The run's spatial dimensions: 2 for a scene in the x-y plane (every particle at z = 0
+    /// with vz = 0; masses, volumes and energies per metre of depth), else 3. From the
+    /// `powder.run` metadata key `dimensions`, else the resolved scene's `params.dimensions`;
+    /// a log with neither (written before 2-D scenes existed) is 3-D.
+    pub fn dimensions(&self) -> u32 {
+        let from_run = || self.metadata(super::METADATA_RUN)?.get("dimensions")?.trim().parse::<u32>().ok();
+        let from_scene = || Some(self.resolved_scene()?["params"]["dimensions"].as_u64()? as u32);
+        match from_run().or_else(from_scene) {
+            Some(2) => 2,
+            _ => 3,
+        }
+    }
+
     /// The terrain grid of a run on a DEM, from the attachment of the file its resolved
     /// scene names (`None` for a scene without terrain).
     pub fn terrain(&self) -> Result<Option<crate::scene::terrain::Dem>> {
