@@ -10,6 +10,11 @@
 //! Every format carries the same fields: id, phase, position, velocity, speed, density,
 //! pressure, phi. The VTK files store the frame's time as the `TimeValue` field ParaView
 //! reads, and their arrays as base64 binary (UInt64 headers).
+//!
+//! A frame of a 2-D run has the same columns, with z = 0 and vz = 0 for every particle. The
+//! formats with a header say so: the PLY gets a `comment dimensions 2 ...` line, the VTK
+//! files a `Dimensions` field array (Int32, 2) beside `TimeValue`; CSV has no place for it
+//! (its first line is the column names). A 3-D frame's files are as they were.
 
 use std::io::Write;
 use std::path::Path;
@@ -50,19 +55,21 @@ fn speed(f: &ParticleFrame, i: usize) -> f32 {
     crate::record::Field::Speed.value(f, i) as f32
 }
 
-/// The frame in `format`, as bytes.
-pub fn encode(f: &ParticleFrame, format: Format, source: &str) -> Vec<u8> {
+/// The frame in `format`, as bytes; `dimensions` is the run's (3, or 2 for a scene in the
+/// x-y plane, recorded in the header of the formats that have one).
+pub fn encode(f: &ParticleFrame, format: Format, source: &str, dimensions: u32) -> Vec<u8> {
+    let planar = dimensions == 2;
     match format {
         Format::Csv => csv(f),
-        Format::Ply => ply(f, source),
-        Format::Vtp | Format::Vtu => vtk(f, format),
+        Format::Ply => ply(f, source, planar),
+        Format::Vtp | Format::Vtu => vtk(f, format, planar),
     }
 }
 
 /// Writes `f` to `path` in the format its extension names.
-pub fn write(f: &ParticleFrame, path: &Path, source: &str) -> Result<Format> {
+pub fn write(f: &ParticleFrame, path: &Path, source: &str, dimensions: u32) -> Result<Format> {
     let format = Format::of(path)?;
-    let bytes = encode(f, format, source);
+    let bytes = encode(f, format, source, dimensions);
     let mut file = std::fs::File::create(path).map_err(|e| Error::Io(format!("cannot write {}: {e}", path.display())))?;
     file.write_all(&bytes)
         .and_then(|_| file.sync_all())
@@ -96,12 +103,15 @@ fn csv(f: &ParticleFrame) -> Vec<u8> {
     s.into_bytes()
 }
 
-fn ply(f: &ParticleFrame, source: &str) -> Vec<u8> {
+fn ply(f: &ParticleFrame, source: &str, planar: bool) -> Vec<u8> {
     let mut out = Vec::with_capacity(f.len() * 45 + 400);
     let mut header = String::from("ply\nformat binary_little_endian 1.0\n");
     // Comments are single lines; keep the source name to printable text.
     let clean: String = source.chars().map(|c| if c.is_control() { ' ' } else { c }).collect();
     header.push_str(&format!("comment powder particle frame t = {} s, step {}, from {clean}\n", f.t, f.step));
+    if planar {
+        header.push_str("comment dimensions 2 (x-y plane, z = 0; a slice of unit depth)\n");
+    }
     header.push_str(&format!("element vertex {}\n", f.len()));
     for name in ["x", "y", "z", "vx", "vy", "vz", "speed", "density", "pressure", "phi"] {
         header.push_str(&format!("property float {name}\n"));
@@ -136,7 +146,7 @@ fn f32s(xs: impl IntoIterator<Item = f32>) -> Vec<u8> {
     xs.into_iter().flat_map(|x| x.to_le_bytes()).collect()
 }
 
-fn vtk(f: &ParticleFrame, format: Format) -> Vec<u8> {
+fn vtk(f: &ParticleFrame, format: Format, planar: bool) -> Vec<u8> {
     let n = f.len();
     let (kind, cells) = match format {
         Format::Vtp => ("PolyData", "Verts"),
@@ -148,9 +158,13 @@ fn vtk(f: &ParticleFrame, format: Format) -> Vec<u8> {
         "<VTKFile type=\"{kind}\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n  <{kind}>\n"
     ));
     s.push_str(&format!(
-        "    <FieldData>\n      <DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"ascii\">{:e}</DataArray>\n    </FieldData>\n",
+        "    <FieldData>\n      <DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"ascii\">{:e}</DataArray>\n",
         f.t
     ));
+    if planar {
+        s.push_str("      <DataArray type=\"Int32\" Name=\"Dimensions\" NumberOfTuples=\"1\" format=\"ascii\">2</DataArray>\n");
+    }
+    s.push_str("    </FieldData>\n");
     match format {
         Format::Vtp => s.push_str(&format!(
             "    <Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n"
@@ -211,7 +225,7 @@ mod tests {
 
     #[test]
     fn ply_body_has_the_declared_size() {
-        let bytes = ply(&frame(), "x.mcap");
+        let bytes = ply(&frame(), "x.mcap", false);
         let end = b"end_header\n";
         let at = bytes.windows(end.len()).position(|w| w == end).unwrap() + end.len();
         assert_eq!(bytes.len() - at, 2 * (10 * 4 + 4 + 1));
@@ -222,7 +236,7 @@ mod tests {
 
     #[test]
     fn vtk_arrays_decode_to_the_frame() {
-        let xml = String::from_utf8(vtk(&frame(), Format::Vtp)).unwrap();
+        let xml = String::from_utf8(vtk(&frame(), Format::Vtp, false)).unwrap();
         let start = xml.find("Name=\"density\"").unwrap();
         let body = &xml[start..];
         let b64 = &body[body.find('>').unwrap() + 1..body.find("</DataArray>").unwrap()];
@@ -230,7 +244,19 @@ mod tests {
         assert_eq!(u64::from_le_bytes(blob[..8].try_into().unwrap()), 8);
         assert_eq!(f32::from_le_bytes(blob[8..12].try_into().unwrap()), 1000.25);
         assert!(xml.contains("NumberOfVerts=\"2\""));
-        assert!(String::from_utf8(vtk(&frame(), Format::Vtu)).unwrap().contains("Name=\"types\""));
+        assert!(String::from_utf8(vtk(&frame(), Format::Vtu, false)).unwrap().contains("Name=\"types\""));
+        assert!(!xml.contains("Dimensions"));
+    }
+
+    #[test]
+    fn a_2d_frame_says_so_in_the_headers_that_have_one() {
+        let ply2 = String::from_utf8_lossy(&ply(&frame(), "x.mcap", true)).into_owned();
+        assert!(ply2.contains("\ncomment dimensions 2 (x-y plane"), "{ply2}");
+        let vtp = String::from_utf8(vtk(&frame(), Format::Vtp, true)).unwrap();
+        assert!(vtp.contains("Name=\"Dimensions\" NumberOfTuples=\"1\" format=\"ascii\">2</DataArray>"));
+        // The 3-D files are unchanged by the option, and CSV has no header to carry it.
+        assert_eq!(encode(&frame(), Format::Csv, "x.mcap", 2), encode(&frame(), Format::Csv, "x.mcap", 3));
+        assert!(!String::from_utf8_lossy(&ply(&frame(), "x.mcap", false)).contains("dimensions"));
     }
 
     #[test]

@@ -14,7 +14,7 @@ use serde_json::{Value, json};
 
 use crate::record::{ATTACHMENT_RESOLVED_SCENE, LogReader, METADATA_OUTCOME, METADATA_RUN};
 use crate::record::Diagnostics;
-use crate::record::diagnostics::columns as diagnostics_columns;
+use crate::record::diagnostics::{columns as diagnostics_columns, unit};
 use crate::{Error, Result};
 
 /// `powder inspect` on the command line.
@@ -103,7 +103,9 @@ fn count(run: &BTreeMap<String, String>, key: &str) -> Value {
 }
 
 /// Builds the report as one JSON value; the text form is printed from it too, so both
-/// always say the same.
+/// always say the same. A 2-D log's report has `"dimensions": 2` (a 3-D log's has no such
+/// key, so its report is what it was before 2-D scenes existed): its masses, energies and
+/// volumes are per metre of depth.
 pub fn report(reader: &LogReader, diags: &[Diagnostics]) -> Value {
     let integrity = reader.integrity();
     let run = reader.metadata(METADATA_RUN).unwrap_or_default();
@@ -149,7 +151,7 @@ pub fn report(reader: &LogReader, diags: &[Diagnostics]) -> Value {
         Value::from(s)
     };
     let diag_cost = reader.last_read_cost();
-    json!({
+    let mut r = json!({
         "file": reader.path().display().to_string(),
         "bytes": integrity.file_bytes,
         "summary": integrity.summary,
@@ -197,7 +199,13 @@ pub fn report(reader: &LogReader, diags: &[Diagnostics]) -> Value {
             "dt_max": extreme(diags, |d| d.dt, true),
         },
         "drift": drift(diags),
-    })
+    });
+    if reader.dimensions() == 2
+        && let Value::Object(m) = &mut r
+    {
+        m.insert("dimensions".into(), json!(2));
+    }
+    r
 }
 
 /// Formats a number with about six significant digits, %g style.
@@ -275,6 +283,10 @@ fn text(r: &Value) -> String {
         s(&r["fluid_particles"]),
         s(&r["boundary_particles"])
     ));
+    let dims = r["dimensions"].as_u64().map_or(3, |d| d as u32);
+    if dims == 2 {
+        o.push_str("dimensions 2 (x-y plane; masses and energies per metre of depth)\n");
+    }
     match &r["time_range"] {
         Value::Array(a) if a.len() == 2 => o.push_str(&format!(
             "time      {} .. {} s (duration {} s)\n",
@@ -356,17 +368,19 @@ fn text(r: &Value) -> String {
     let dr = &r["drift"];
     if dr.is_object() {
         o.push_str(&format!(
-            "drift     mass {} -> {} kg, relative {}\n",
+            "drift     mass {} -> {} {}, relative {}\n",
             g(&dr["mass_first"]),
             g(&dr["mass_last"]),
+            unit("total_mass", dims),
             g(&dr["mass_relative_change"])
         ));
         o.push_str(&format!(
-            "          energy (kinetic + potential) {} -> {} J, change {} J, relative {}\n",
+            "          energy (kinetic + potential) {} -> {} {e}, change {} {e}, relative {}\n",
             g(&dr["energy_first"]),
             g(&dr["energy_last"]),
             g(&dr["energy_change"]),
-            g(&dr["energy_relative_change"])
+            g(&dr["energy_relative_change"]),
+            e = unit("kinetic_energy", dims)
         ));
     }
     o
@@ -418,9 +432,11 @@ pub fn export_frame(reader: &LogReader, t: f64, out: &Path) -> Result<String> {
         Error::Input(format!("{}: the particle frame at t = {} s could not be read", reader.path().display(), times[i]))
     })?;
     let source = reader.path().display().to_string();
-    export::write(&frame, out, &source)?;
+    let dims = reader.dimensions();
+    export::write(&frame, out, &source, dims)?;
+    let planar = if dims == 2 { "; a 2-D run: z = 0 and vz = 0 for every particle" } else { "" };
     Ok(format!(
-        "wrote {} ({format:?}): {} particles of the frame at t = {} s (step {}, nearest to {t} s of {} frames from {} to {} s)",
+        "wrote {} ({format:?}): {} particles of the frame at t = {} s (step {}, nearest to {t} s of {} frames from {} to {} s){planar}",
         out.display(),
         frame.len(),
         frame.t,
