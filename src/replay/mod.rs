@@ -15,14 +15,15 @@ use crate::draw::colormap::Range;
 use crate::record::{LogMessage, LogReader, METADATA_RUN, Topics};
 use crate::record::Field;
 use crate::{Error, Result};
-use viewer::{Coloring, DEFAULT_URL, Sink, Viewer};
+use viewer::{Coloring, DEFAULT_URL, Sink, Space, Viewer};
 
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Sinks: --connect [URL] streams to a running viewer (start one with `rerun`; \
 default URL rerun+http://127.0.0.1:9876/proxy), --spawn starts a viewer (`rerun` from PATH: \
 pip install rerun-sdk==0.36.3), --save OUT.rrd writes a file the viewer opens later. Without \
 any, --spawn. Timelines sim_time and step; entities particles, boundary, diagnostics/<name>, \
-scene, legend; a default layout shows the 3D view beside the main diagnostic plots.")]
+scene, legend; a default layout shows the 3D view beside the main diagnostic plots (for a 2-D log, \
+a 2-D view of the x-y plane with y up, particles as Points2D).")]
 pub struct ReplayArgs {
     /// Log file (MCAP) written by `powder simulate`.
     pub log: PathBuf,
@@ -72,11 +73,13 @@ fn parse_speed(s: &str) -> Result<Option<f64>> {
     }
 }
 
-/// What a log says about its run that the viewer needs: spacing, up, mixture or not.
+/// What a log says about its run that the viewer needs: spacing, up, mixture or not, and
+/// its dimensions (3, or 2 for a scene in the x-y plane).
 pub struct RunFacts {
     pub spacing: f64,
     pub up: Option<[f64; 3]>,
     pub mixture: bool,
+    pub dimensions: u32,
 }
 
 impl RunFacts {
@@ -91,7 +94,7 @@ impl RunFacts {
             Some([a.first()?.as_f64()?, a.get(1)?.as_f64()?, a.get(2)?.as_f64()?])
         });
         let mixture = params.is_some_and(|p| p.get("mixture").is_some_and(|m| !m.is_null()));
-        RunFacts { spacing: dx.filter(|d| d.is_finite() && *d > 0.0).unwrap_or(1e-2), up, mixture }
+        RunFacts { spacing: dx.filter(|d| d.is_finite() && *d > 0.0).unwrap_or(1e-2), up, mixture, dimensions: log.dimensions() }
     }
 }
 
@@ -158,7 +161,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
         &viewer::recording_id(&run, &a.log),
         &name,
         facts.spacing,
-        facts.up,
+        Space::of(facts.dimensions, facts.up),
         Coloring { field, range: Some(range) },
         facts.mixture,
     )?;

@@ -5,8 +5,9 @@
 //! Entities:
 //! - `particles`: Points3D coloured by one field through viridis, radii half the particle
 //!   spacing, and the raw per-particle values (`density`, `pressure`, `phi`, `speed`, `id`,
-//!   `phase`) as extra components, so hovering a point shows them.
-//! - `boundary`: the wall particles, static, light grey.
+//!   `phase`) as extra components, so hovering a point shows them. For a 2-D run
+//!   ([`Space::Plane`]) Points2D of (x, y) instead, shown in a 2-D view.
+//! - `boundary`: the wall particles, static, light grey (Points2D for a 2-D run).
 //! - `terrain`: for a scene on a DEM, the grid as a shaded triangle mesh through its cell
 //!   centres, static, under the particles.
 //! - `diagnostics/<name>`: one scalar series per diagnostic (`step` and `t` are the timelines).
@@ -21,17 +22,20 @@ use std::time::Duration;
 
 use rerun::blueprint::components::PanelState;
 use rerun::blueprint::{
-    Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial3DView, Tabs,
-    TextDocumentView, TimePanel, TimeSeriesView, Vertical,
+    Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial2DView, Spatial3DView,
+    Tabs, TextDocumentView, TimePanel, TimeSeriesView, Vertical,
 };
 use rerun::external::arrow::array::{ArrayRef, Float32Array, UInt8Array, UInt32Array};
-use rerun::{AnyValues, Color, Mesh3D, Points3D, RecordingStream, RecordingStreamBuilder, Scalars, TextDocument};
+use rerun::{
+    AnyValues, Color, Mesh3D, Points2D, Points3D, RecordingStream, RecordingStreamBuilder, Scalars, TextDocument, Transform3D,
+};
 
 use crate::draw::colormap::Range;
 use crate::draw::number::sig;
 use crate::record::ParticleFrame;
 use crate::record::Field;
 use crate::record::Diagnostics;
+use crate::record::diagnostics::unit;
 use crate::{Error, Result};
 
 /// The viewer's default gRPC address (rerun's own default port).
@@ -95,6 +99,33 @@ pub fn check_url(url: &str, flag: &str) -> Result<()> {
     Ok(())
 }
 
+/// Where the particles live, which picks the default view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Space {
+    /// A 3-D run: Points3D in a 3-D view, whose up is the domain axis nearest `up` (the unit
+    /// vector against gravity, from the resolved scene) when it is known.
+    Volume { up: Option<[f64; 3]> },
+    /// A 2-D run (every particle at z = 0): Points2D of (x, y) in a 2-D view, with y up.
+    ///
+    /// Rerun's 2-D views draw y down (image convention) and take no view coordinates, so
+    /// `particles` and `boundary` each get a static `Transform3D` scaling y by -1 into the
+    /// view's space: the points keep their true (x, y) as logged (hovering one shows the
+    /// scene's coordinates) and are drawn with y growing upwards. The view's initial bounds
+    /// are Rerun's default, the bounding box of what it shows: the fluid and the walls.
+    Plane,
+}
+
+impl Space {
+    /// The space of a run of `dimensions` (2 or 3) whose up vector is `up`.
+    pub fn of(dimensions: u32, up: Option<[f64; 3]>) -> Space {
+        if dimensions == 2 { Space::Plane } else { Space::Volume { up } }
+    }
+}
+
+/// The transform from `particles` and `boundary` into a 2-D view's space: y flipped, so y
+/// is up on screen (see [`Space::Plane`]).
+const Y_UP: [f32; 3] = [1.0, -1.0, 1.0];
+
 /// The colour field and its range.
 #[derive(Clone, Copy, Debug)]
 pub struct Coloring {
@@ -112,6 +143,8 @@ pub struct Viewer {
     /// Range used so far when it grows with the data.
     running: Option<Range>,
     radius: f32,
+    /// A 2-D run: Points2D of (x, y) in a 2-D view.
+    planar: bool,
     legend_logged: bool,
     flush_timeout: Duration,
 }
@@ -129,9 +162,9 @@ fn rerun_error(sink: &Sink, e: impl std::fmt::Display) -> Error {
 
 impl Viewer {
     /// Opens a recording on `sink`. `recording_id` ties replays of the same run together;
-    /// `spacing` [m] sets the point radii; `up` is the unit vector against gravity (from
-    /// the resolved scene) for the 3D view's orientation.
-    pub fn open(sink: Sink, recording_id: &str, name: &str, spacing: f64, up: Option<[f64; 3]>, coloring: Coloring, mixture: bool) -> Result<Viewer> {
+    /// `spacing` [m] sets the point radii; `space` picks the 3-D view (oriented by the run's
+    /// up vector) or, for a 2-D run, the 2-D view.
+    pub fn open(sink: Sink, recording_id: &str, name: &str, spacing: f64, space: Space, coloring: Coloring, mixture: bool) -> Result<Viewer> {
         // An explicit id turns the recording's properties off; its name is one of them.
         let builder = RecordingStreamBuilder::new(APP_ID)
             .recording_id(recording_id.to_string())
@@ -149,12 +182,22 @@ impl Viewer {
             coloring,
             running: coloring.range,
             radius: (0.5 * spacing) as f32,
+            planar: space == Space::Plane,
             legend_logged: false,
             flush_timeout: FLUSH_TIMEOUT,
         };
         v.send_blueprint(mixture)?;
-        if let Some(coords) = up.and_then(view_coordinates) {
-            v.rec.log_static("/", &coords).map_err(|e| rerun_error(&v.sink, e))?;
+        match space {
+            Space::Volume { up } => {
+                if let Some(coords) = up.and_then(view_coordinates) {
+                    v.rec.log_static("/", &coords).map_err(|e| rerun_error(&v.sink, e))?;
+                }
+            }
+            Space::Plane => {
+                for entity in ["particles", "boundary"] {
+                    v.rec.log_static(entity, &Transform3D::from_scale(Y_UP)).map_err(|e| rerun_error(&v.sink, e))?;
+                }
+            }
         }
         Ok(v)
     }
@@ -163,13 +206,16 @@ impl Viewer {
         let series = |title: &str, names: &[&str]| -> ContainerLike {
             TimeSeriesView::new(title).with_contents(names.iter().map(|n| format!("/diagnostics/{n}"))).into()
         };
+        // A 2-D run's masses and energies are per metre of depth (J/m, kg/m).
+        let dims = if self.planar { 2 } else { 3 };
+        let energy = format!("Energy [{}]", unit("kinetic_energy", dims));
         let mut plots = vec![
-            series("Energy [J]", &["kinetic_energy", "potential_energy"]),
+            series(&energy, &["kinetic_energy", "potential_energy"]),
             series("Density error [-]", &["density_error_max", "density_error_mean"]),
         ];
         if mixture {
             plots.push(series("Fronts and cloud height [m]", &["front_position", "core_front", "cloud_front", "cloud_height"]));
-            plots.push(series("Mass [kg]", &["snow_mass", "air_mass"]));
+            plots.push(series(&format!("Mass [{}]", unit("snow_mass", dims)), &["snow_mass", "air_mass"]));
         } else {
             plots.push(series("Front [m]", &["front_position"]));
             plots.push(series("Speed [m/s]", &["max_speed"]));
@@ -180,7 +226,11 @@ impl Viewer {
         ])
         .into();
         let right: ContainerLike = Vertical::new(plots.into_iter().chain([docs])).into();
-        let space: ContainerLike = Spatial3DView::new("Particles").with_origin("/").with_contents(["/particles", "/boundary", "/terrain"]).into();
+        let space: ContainerLike = if self.planar {
+            Spatial2DView::new("Particles").with_origin("/").with_contents(["/particles", "/boundary"]).into()
+        } else {
+            Spatial3DView::new("Particles").with_origin("/").with_contents(["/particles", "/boundary", "/terrain"]).into()
+        };
         let root = Horizontal::new([space, right]).with_column_shares([0.62, 0.38]);
         // The data gets the room: the blueprint and selection panels start collapsed.
         Blueprint::new(root)
@@ -243,10 +293,15 @@ impl Viewer {
 
     /// The wall particles, once, static.
     pub fn log_boundary(&self, b: &ParticleFrame) -> Result<()> {
-        let pts = Points3D::new(b.position.iter().copied())
-            .with_radii([self.radius])
-            .with_colors([Color::from_unmultiplied_rgba(BOUNDARY_COLOR[0], BOUNDARY_COLOR[1], BOUNDARY_COLOR[2], BOUNDARY_COLOR[3])]);
-        self.rec.log_static("boundary", &pts).map_err(|e| rerun_error(&self.sink, e))
+        let color = Color::from_unmultiplied_rgba(BOUNDARY_COLOR[0], BOUNDARY_COLOR[1], BOUNDARY_COLOR[2], BOUNDARY_COLOR[3]);
+        let r = if self.planar {
+            let pts = Points2D::new(b.position.iter().map(|p| [p[0], p[1]])).with_radii([self.radius]).with_colors([color]);
+            self.rec.log_static("boundary", &pts)
+        } else {
+            let pts = Points3D::new(b.position.iter().copied()).with_radii([self.radius]).with_colors([color]);
+            self.rec.log_static("boundary", &pts)
+        };
+        r.map_err(|e| rerun_error(&self.sink, e))
     }
 
     /// One diagnostics sample: a scalar per field (the mixture fields where present).
@@ -304,8 +359,14 @@ impl Viewer {
             .with_component_from_data("speed", arr(speed))
             .with_component_from_data("id", Arc::new(UInt32Array::from(f.id.clone())) as ArrayRef)
             .with_component_from_data("phase", Arc::new(UInt8Array::from(f.phase.clone())) as ArrayRef);
-        let pts = Points3D::new(f.position.iter().copied()).with_radii([self.radius]).with_colors(colors);
-        self.rec.log("particles", &[&pts as &dyn rerun::AsComponents, &values]).map_err(|e| rerun_error(&self.sink, e))?;
+        let r = if self.planar {
+            let pts = Points2D::new(f.position.iter().map(|p| [p[0], p[1]])).with_radii([self.radius]).with_colors(colors);
+            self.rec.log("particles", &[&pts as &dyn rerun::AsComponents, &values])
+        } else {
+            let pts = Points3D::new(f.position.iter().copied()).with_radii([self.radius]).with_colors(colors);
+            self.rec.log("particles", &[&pts as &dyn rerun::AsComponents, &values])
+        };
+        r.map_err(|e| rerun_error(&self.sink, e))?;
         // Hand the frame to the sink before the next one is decoded: without this the SDK
         // queues frames as fast as the log is read, and memory grows with the log.
         self.rec.flush_with_timeout(self.flush_timeout).map_err(|e| rerun_error(&self.sink, e))

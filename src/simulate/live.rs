@@ -9,7 +9,7 @@ use super::driver::Tap;
 use crate::record::{Diagnostics, ParticleFrame};
 use crate::record::Field;
 use crate::draw::colormap::Range;
-use crate::replay::viewer::{self, Coloring, Sink, Viewer};
+use crate::replay::viewer::{self, Coloring, Sink, Space, Viewer};
 use crate::scene;
 use crate::{Error, Result};
 
@@ -38,7 +38,7 @@ pub fn open(
         &viewer::recording_id(meta, output),
         &res.scene.name,
         res.params.dx,
-        Some(res.params.up),
+        Space::of(res.params.dimensions, Some(res.params.up)),
         coloring,
         mixture,
     )?;

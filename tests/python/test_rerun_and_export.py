@@ -2,7 +2,8 @@
 (the same version as the rerun crate, 0.36.3), plyfile, meshio and VTK's own XML readers.
 
 - `powder replay --save` -> .rrd read back with rerun-sdk (entity paths, frames, points,
-  one diagnostic value compared with the MCAP);
+  one diagnostic value compared with the MCAP); for a 2-D run, Points2D of (x, y) with the
+  static y flip of the 2-D view;
 - `powder replay --connect` and `powder simulate --rerun` against a real viewer process
   (`rerun --bind ... --save`, headless), checking that the data arrived;
 - `powder simulate --foxglove` -> `rerun mcap convert` -> points from the protobuf
@@ -119,6 +120,53 @@ def test_replay_every_and_window(run_log, tmp_path):
     # Frames at 0.005, 0.01, 0.015, 0.02 s in the window; every 2nd: 0.005 and 0.015.
     got = sorted(r["sim_time"].value for r in rows if r[pos] is not None)
     assert got == [5_000_000, 15_000_000]
+
+
+# A 2-D tank (domain.dimensions = 2): 200 fluid particles at z = 0, frames at 0, 0.01, 0.02 s.
+TANK_2D = """
+name = "tank-2d"
+[domain]
+dimensions = 2
+min = [0.0, 0.0]
+max = [0.1, 0.1]
+[gravity]
+vector = [0.0, -9.81]
+[[fluid]]
+min = [0.0, 0.0]
+max = [0.1, 0.05]
+[resolution]
+spacing = 0.005
+[numerics]
+artificial_viscosity = 0.1
+[output]
+end_time = 0.02
+frame_every = 0.01
+"""
+
+
+def test_replay_of_a_2d_log_has_points2d_flipped_to_y_up(tmp_path):
+    """A 2-D run replays as Points2D of (x, y), as logged, with the static y flip that puts
+    y up in Rerun's y-down 2-D view; no Points3D."""
+    (tmp_path / "tank.toml").write_text(TANK_2D)
+    log = tmp_path / "tank.mcap"
+    powder("simulate", tmp_path / "tank.toml", "-o", log, "--backend", "cpu", *SIM)
+    frames, _ = mcap_contents(log)
+    rrd = tmp_path / "tank.rrd"
+    assert "replayed 3 frames" in powder("replay", log, "--save", rrd).stdout
+    rows, schema = read_rrd(rrd)
+    assert "Points3D" not in schema, schema
+    pos = column(rows, "/particles:Points2D:positions")
+    with_points = [r for r in rows if r[pos] is not None]
+    assert sorted(int(r["sim_time"].value) for r in with_points) == sorted(t for t, _, _ in frames)
+    t0, n, data = frames[0]
+    first = min(with_points, key=lambda r: r["sim_time"].value)
+    assert len(first[pos]) == n
+    # The first particle's x and y, as powder's layout stores them (x after the ids, then y).
+    x, y = (struct.unpack_from("<f", bytes(shuffled_plane_value(data, 32 + 4 * n * k, n, 0)))[0] for k in (1, 2))
+    assert first[pos][0] == [x, y]
+    for entity in ["/particles", "/boundary"]:
+        scale = column(rows, f"{entity}:Transform3D:scale")
+        assert {tuple(r[scale][0]) for r in rows if r[scale] is not None} == {(1.0, -1.0, 1.0)}, entity
 
 
 def free_port():
