@@ -169,7 +169,7 @@ fn lattice(nx: usize, ny: usize, nz: usize, dx: f32, origin: [f32; 3]) -> Vec<[f
 fn spec(positions: &[[f32; 3]], r: f32, azimuth_deg: f32, elevation_deg: f32) -> CameraSpec {
     let mut b = Bounds::empty();
     positions.iter().for_each(|&p| b.add(p));
-    CameraSpec { azimuth_deg, elevation_deg, distance: None, bounds: b.grown(r) }
+    CameraSpec { azimuth_deg, elevation_deg, distance: None, bounds: b.grown(r), orthographic: false }
 }
 
 /// The colours of the particle pixels: inside the scene part, not the background.

@@ -1,4 +1,5 @@
-//! The camera of `powder render`: a perspective camera on a sphere around the scene.
+//! The camera of `powder render`: a perspective camera on a sphere around the scene, or
+//! (the default for a 2-D run) an orthographic side view of the x-y plane.
 //!
 //! Directions: y is up (gravity is -y in the bundled scenes). The azimuth turns about +y,
 //! measured from +z towards +x; the elevation is the angle above the x-z plane. So azimuth 0,
@@ -86,6 +87,9 @@ pub struct Camera {
     pub aspect: f32,
     /// Radius of a sphere around `target` holding the whole scene (for the depth range).
     pub scene_radius: f32,
+    /// Orthographic projection with this half height of the view [m] (the half width is
+    /// `aspect` times it); `None`: perspective with [`FOV_Y_DEG`].
+    pub ortho_half_height: Option<f32>,
 }
 
 impl Camera {
@@ -115,6 +119,7 @@ impl Camera {
             distance: 1.0,
             aspect,
             scene_radius: ((bounds.max - bounds.min) * 0.5).length().max(1e-6),
+            ortho_half_height: None,
         };
         let (right, up, back) = cam.basis();
         let ty = (FOV_Y_DEG.to_radians() * 0.5).tan();
@@ -131,6 +136,26 @@ impl Camera {
         cam
     }
 
+    /// An orthographic camera looking down -z at the x-y plane (x right, y up, the `side`
+    /// view's directions) that shows the x-y extent of `bounds` as large as fits an image of
+    /// the given aspect ratio, centred; for a 2-D run, whose particles all lie at z = 0.
+    pub fn fit_orthographic(bounds: &Bounds, aspect: f32) -> Camera {
+        let target = (bounds.min + bounds.max) * 0.5;
+        let half = (bounds.max - bounds.min) * 0.5;
+        let scene_radius = half.length().max(1e-6);
+        let half_height = (half.y.max(half.x / aspect) * MARGIN).max(scene_radius * 1e-3);
+        Camera {
+            target,
+            azimuth_deg: 0.0,
+            elevation_deg: 0.0,
+            // In front of the whole box; an orthographic image does not depend on it.
+            distance: 2.0 * scene_radius,
+            aspect,
+            scene_radius,
+            ortho_half_height: Some(half_height),
+        }
+    }
+
     pub fn view(&self) -> Mat4 {
         let (_, up, _) = self.basis();
         Mat4::look_at_rh(self.eye(), self.target, up)
@@ -145,7 +170,11 @@ impl Camera {
 
     pub fn proj(&self) -> Mat4 {
         let (near, far) = self.depth_range();
-        Mat4::perspective_rh(FOV_Y_DEG.to_radians(), self.aspect, near, far)
+        match self.ortho_half_height {
+            // Depth to [0, 1], as perspective_rh (wgpu's convention).
+            Some(h) => Mat4::orthographic_rh(-h * self.aspect, h * self.aspect, -h, h, near, far),
+            None => Mat4::perspective_rh(FOV_Y_DEG.to_radians(), self.aspect, near, far),
+        }
     }
 
     /// Distance of `p` from the eye along the viewing direction (larger is farther).
@@ -189,6 +218,30 @@ mod tests {
                 extent = extent.max(p.x.abs()).max(p.y.abs());
             }
             assert!(extent > 0.85, "{az} {el}: the box uses only {extent} of the frame");
+        }
+    }
+
+    #[test]
+    fn orthographic_fit_frames_the_x_y_extent() {
+        let flat = Bounds { min: Vec3::new(-0.01, -0.01, 0.0), max: Vec3::new(0.11, 0.16, 0.0) };
+        for aspect in [0.5, 1.0, 16.0 / 9.0] {
+            let cam = Camera::fit_orthographic(&flat, aspect);
+            let (right, up, _) = cam.basis();
+            assert!((right - Vec3::X).length() < 1e-6 && (up - Vec3::Y).length() < 1e-6);
+            let m = cam.proj() * cam.view();
+            let (mut ex, mut ey) = (0.0f32, 0.0f32);
+            for c in flat.corners() {
+                let p = m.project_point3(c);
+                assert!(p.x.abs() <= 1.0 && p.y.abs() <= 1.0 && (0.0..=1.0).contains(&p.z), "{aspect}: {p}");
+                ex = ex.max(p.x.abs());
+                ey = ey.max(p.y.abs());
+            }
+            // Fills the frame along the tighter side, and x grows to the right, y upwards.
+            assert!(ex.max(ey) > 0.9, "{aspect}: uses only {ex} x {ey} of the frame");
+            assert!(m.project_point3(flat.max).x > 0.0 && m.project_point3(flat.max).y > 0.0);
+            // Orthographic: the projected size does not change with the depth.
+            let a = m.project_point3(Vec3::new(0.11, 0.16, 0.02));
+            assert!((a.x - m.project_point3(flat.max).x).abs() < 1e-6);
         }
     }
 }

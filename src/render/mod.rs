@@ -8,6 +8,12 @@
 //! translucent splats over the dense core; a colour bar with its range on the right, and the
 //! simulated time in the top left corner.
 //!
+//! A 2-D run (particles at z = 0, see [`LogReader::dimensions`]) is drawn by default from
+//! the side, orthographically: looking down -z at the x-y plane, x right and y up, framing
+//! the domain's x-y extent and the walls (every wall is drawn: in the plane none faces
+//! away). Any of --view, --azimuth, --elevation or --distance gives the perspective camera
+//! instead, as for a 3-D run, with the named view `side` unless --view says otherwise.
+//!
 //! The particles are drawn offscreen by wgpu on the project's [`GpuContext`] (Mesa lavapipe
 //! included); the colour bar and the text are drawn on the CPU with the bitmap font of the
 //! check plot. Determinism: the draw order is a stable sort by depth with ties broken by
@@ -71,9 +77,10 @@ pub struct RenderArgs {
     /// Colour range LO:HI instead of the range of the rendered frames.
     #[arg(long, value_name = "LO:HI", allow_hyphen_values = true)]
     pub range: Option<String>,
-    /// Named camera direction.
-    #[arg(long, value_enum, default_value = "oblique")]
-    pub view: View,
+    /// Named camera direction [default: oblique; for a 2-D log an orthographic side view
+    /// of the x-y plane, unless a camera option is given].
+    #[arg(long, value_enum)]
+    pub view: Option<View>,
     /// Camera azimuth about +y [deg], from +z towards +x (overrides the view's).
     #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
     pub azimuth: Option<f32>,
@@ -125,6 +132,10 @@ impl Boundary {
             Some(Vec3::new(a[0].as_f64()? as f32, a[1].as_f64()? as f32, a[2].as_f64()? as f32))
         };
         let domain = &resolved["scene"]["domain"];
+        // A 2-D run's walls are lines in the x-y plane: none faces away from the camera.
+        if domain["dimensions"].as_u64() == Some(2) {
+            return Boundary::without_normals(f);
+        }
         let (Some(min), Some(max)) = (vec3(&domain["min"]), vec3(&domain["max"])) else {
             return Boundary::without_normals(f);
         };
@@ -186,6 +197,9 @@ pub struct CameraSpec {
     pub elevation_deg: f32,
     pub distance: Option<f32>,
     pub bounds: Bounds,
+    /// An orthographic view down -z framing the x-y extent of `bounds` (the default for a
+    /// 2-D run); the angles and the distance are then not used.
+    pub orthographic: bool,
 }
 
 /// A rendered image: RGB, row-major, top row first.
@@ -263,6 +277,7 @@ impl Renderer {
         let header = 10 + 8 * big + 4 + 8 * scale + 6;
         let scene_h = height - header;
         let mut cam = match spec.distance {
+            _ if spec.orthographic => Camera::fit_orthographic(&spec.bounds, scene_w as f32 / scene_h as f32),
             Some(d) => {
                 let mut c = Camera::fit(&spec.bounds, spec.azimuth_deg, spec.elevation_deg, 1.0);
                 c.distance = d;
@@ -271,7 +286,7 @@ impl Renderer {
             None => Camera::fit(&spec.bounds, spec.azimuth_deg, spec.elevation_deg, scene_w as f32 / scene_h as f32),
         };
         cam.aspect = scene_w as f32 / scene_h as f32;
-        if spec.distance.is_some() {
+        if spec.distance.is_some() && !spec.orthographic {
             cam.scene_radius = cam.scene_radius.max(cam.distance);
         }
 
@@ -548,15 +563,29 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         b.position.iter().for_each(|&p| bounds.add(p));
     }
     let radius = (0.5 * dx) as f32;
+    // A 2-D run: by default the orthographic side view, framing the domain's x-y extent too
+    // (an open top, say, that no particle reaches).
+    let planar = log.dimensions() == 2;
+    let orthographic = planar && a.view.is_none() && a.azimuth.is_none() && a.elevation.is_none() && a.distance.is_none();
+    if orthographic && let Some(r) = &resolved {
+        let xy = |v: &serde_json::Value| Some([v[0].as_f64()? as f32, v[1].as_f64()? as f32, 0.0]);
+        let domain = &r["scene"]["domain"];
+        if let (Some(lo), Some(hi)) = (xy(&domain["min"]), xy(&domain["max"])) {
+            bounds.add(lo);
+            bounds.add(hi);
+        }
+    }
     if bounds.is_empty() {
         bounds.add([0.0; 3]);
     }
-    let (az, el) = a.view.angles();
+    let view = a.view.unwrap_or(if planar { View::Side } else { View::Oblique });
+    let (az, el) = view.angles();
     let spec = CameraSpec {
         azimuth_deg: a.azimuth.unwrap_or(az),
         elevation_deg: a.elevation.unwrap_or(el),
         distance: a.distance,
         bounds: bounds.grown(radius),
+        orthographic,
     };
     if let Some(d) = a.distance
         && !(d.is_finite() && d > 0.0)
