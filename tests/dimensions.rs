@@ -124,3 +124,98 @@ frame_every = 0.01
         assert!(worst < tol, "{which:?}: density off rest by {worst:.2e}");
     }
 }
+
+/// A 3-D scene turned into its 2-D counterpart: the x-y plane of a scene periodic in z.
+fn flatten(mut s: powder::scene::Scene) -> powder::scene::Scene {
+    s.domain.dimensions = 2;
+    s.domain.min[2] = 0.0;
+    s.domain.max[2] = 0.0;
+    s.domain.periodic[2] = false;
+    for b in &mut s.fluid {
+        (b.min[2], b.max[2], b.velocity[2]) = (0.0, 0.0, 0.0);
+    }
+    s
+}
+
+/// Every bundled slab (a scene periodic in z, without a 3-D terrain) has a 2-D twin that
+/// resolves, passes validation and steps cleanly on both backends (the thesis formulation
+/// on the CPU, where it runs), with every particle kept in the plane: the mixture's terms,
+/// ambient air, tilted gravity and inclined planes included.
+#[test]
+fn every_slab_example_runs_in_2d() {
+    let mut ran = Vec::new();
+    for entry in std::fs::read_dir(repo().join("examples")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let scene = powder::scene::load(&path).unwrap().scene;
+        if !scene.domain.periodic[2] || scene.terrain.is_some() {
+            continue;
+        }
+        let flat = flatten(scene);
+        let text = toml::to_string(&flat).unwrap();
+        let res = resolve(&text, &Overrides { particles: Some(400), ..Default::default() });
+        assert_eq!(res.params.dimensions, 2);
+        // dx follows from the blocks' areas; a block cut by a plane holds fewer particles
+        // than its box (the inclined slide keeps about half).
+        let n = res.fluid_particles as f64;
+        let lo = if flat.walls.plane.is_empty() { 300.0 } else { 150.0 };
+        assert!((lo..=520.0).contains(&n), "{}: --particles 400 counts particles in the plane, got {n}", path.display());
+        let kinds: &[Which] = if flat.numerics.formulation == powder::scene::Formulation::Thesis { &[Which::Cpu] } else { &[Which::Cpu, Which::Gpu] };
+        for &which in kinds {
+            let mut b = backend(which, &res);
+            let a = b.advance(0.0, res.end_time, 20).unwrap();
+            assert!(a.failure.is_none(), "{} on {which:?}: {:?}", path.display(), a.failure);
+            let f = b.frame(a.elapsed, a.steps as u64).unwrap();
+            assert!(f.position.iter().zip(&f.velocity).all(|(x, v)| x[2] == 0.0 && v[2] == 0.0), "{} on {which:?}: a particle left the plane", path.display());
+        }
+        ran.push(path.file_name().unwrap().to_string_lossy().into_owned());
+    }
+    ran.sort();
+    eprintln!("ran in 2-D: {ran:?}");
+    assert!(ran.len() >= 6, "the slab examples: {ran:?}");
+}
+
+/// The slab's refusal that 2-D removes: `--particles 2000` on the dam break asks for a
+/// slab thinner than two kernel supports; in 2-D it is 2000 particles in the plane.
+#[test]
+fn particles_count_the_plane() {
+    let text = scene_text("dam_break.toml", &[]);
+    let s = powder::scene::parse(&text, "dam_break.toml").unwrap();
+    let err = powder::scene::resolve(&s, &Overrides { particles: Some(2000), ..Default::default() }).unwrap_err().to_string();
+    assert!(err.contains("periodic axis 2"), "{err}");
+    let flat = scene_text("dam_break_2d.toml", &[]);
+    let res = resolve(&flat, &Overrides { particles: Some(2000), ..Default::default() });
+    // One column a x 2a: sqrt(2 a^2 / 2000) spacing, so exactly 2000 when it divides, up to
+    // a row or column of rounding otherwise.
+    assert!((res.fluid_particles as i64 - 2000).abs() <= 64, "{} particles", res.fluid_particles);
+}
+
+/// What a 2-D scene refuses, each with one line naming the key and the fix.
+#[test]
+fn a_2d_scene_refuses_what_leaves_the_plane() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = scene_text("dam_break_2d.toml", &[]);
+    for (from, to, key) in [
+        ("dimensions = 2", "dimensions = 4", "domain.dimensions = 4"),
+        ("max = [0.05715, 0.1143]", "max = [0.05715, 0.1143, 0.01]", "fluid[0].max[2]"),
+        ("vector = [0.0, -9.81]", "vector = [0.0, -9.81, 1.0]", "gravity.vector[2]"),
+        ("max = [0.28575, 0.142875]", "max = [0.28575, 0.142875]\nperiodic = [false, false, true]", "domain.periodic[2]"),
+        ("min = [0.0, 0.0]\nmax = [0.28575", "min = [0.0]\nmax = [0.28575", "a vector of 1 numbers"),
+        ("dimensions = 2\n", "", "domain.dimensions = 2"),
+    ] {
+        let text = base.replacen(from, to, 1);
+        assert_ne!(text, base, "{from}");
+        let path = dir.path().join("bad.toml");
+        std::fs::write(&path, &text).unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_powder"))
+            .args(["simulate", path.to_str().unwrap(), "-o", dir.path().join("x.mcap").to_str().unwrap(), "--backend", "cpu"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{key}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{key}: one line, got {err}");
+        assert!(err.contains(key), "{key}: {err}");
+    }
+}

@@ -151,20 +151,6 @@ impl LogCurves {
     }
 }
 
-/// SI unit of a known diagnostic ("" when unknown).
-pub fn unit(name: &str) -> &'static str {
-    match name {
-        "step" => "1",
-        "t" | "dt" => "s",
-        "total_mass" => "kg",
-        "density_error_max" | "density_error_mean" => "1",
-        "kinetic_energy" | "potential_energy" => "J",
-        "max_speed" => "m/s",
-        "front_position" => "m",
-        _ => "",
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

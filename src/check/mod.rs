@@ -161,13 +161,15 @@ pub fn make_golden(log: &LogCurves, args: &GoldenArgs) -> Result<Golden> {
         .or_else(|| log.resolved.as_ref()?.pointer("/params/dx")?.as_f64())
         .unwrap_or(0.0);
     let scales = defaults::Scales::of(log, dx);
+    // A 2-D run's masses and energies are per metre of depth (older logs: 3-D).
+    let dimensions: u32 = log.run_value("dimensions").trim().parse().unwrap_or(3);
     let mut curves: Vec<Curve> = names
         .iter()
         .map(|n| {
             let values = log.get(n).unwrap_or(&[]).to_vec();
             Curve {
                 name: n.clone(),
-                unit: curves::unit(n).to_string(),
+                unit: crate::record::diagnostics::unit(n, dimensions).to_string(),
                 tolerance: defaults::tolerance(n, &values, &scales),
                 values,
             }

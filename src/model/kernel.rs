@@ -193,8 +193,10 @@ mod tests {
     }
 
     /// The 2-D operators' rest-lattice factors behave as the 3-D ones: below one at
-    /// h/dx = 1.3, and within the regulariser's ~1 % of one once the kernel is sampled
-    /// finely (h/dx = 2). Values are what the square lattice gives (printed on failure).
+    /// h/dx = 1.3 (gradient 0.964, Laplacian 0.953), and at the regulariser's level once the
+    /// kernel is sampled finely: the gradient's tends to one, the Laplacian's to 0.984 (the
+    /// 0.01 h^2 regulariser costs 1.6 % in 2-D, 1 % in 3-D: more of the 2-D integrand,
+    /// r dr against r^2 dr, lies at small r; without it the factor is 0.998 at h/dx = 2).
     #[test]
     fn lattice_factors_in_2d() {
         let dx = 0.01;
@@ -202,6 +204,7 @@ mod tests {
         let (g13, g20) = (at(1.3).gradient_lattice_factor(dx), at(2.0).gradient_lattice_factor(dx));
         let (l13, l20) = (at(1.3).laplacian_lattice_factor(dx), at(2.0).laplacian_lattice_factor(dx));
         assert!(g13 < 1.0 && g13 > 0.9 && (g20 - 1.0).abs() < 0.005, "gradient factor {g13}, {g20}");
-        assert!(l13 < 1.0 && l13 > 0.9 && l20 > l13 && (l20 - 1.0).abs() < 0.015, "Laplacian factor {l13}, {l20}");
+        let l30 = at(3.0).laplacian_lattice_factor(dx);
+        assert!(l13 < 1.0 && l13 > 0.9 && l20 > l13 && (l20 - 0.984).abs() < 0.002 && (l30 - 0.984).abs() < 0.002, "Laplacian factor {l13}, {l20}, {l30}");
     }
 }
