@@ -27,12 +27,12 @@ pub struct Scene {
     /// Blocks of fluid, filled with particles on the scene lattice.
     #[serde(default)]
     pub fluid: Vec<FluidBlock>,
-    /// Release areas on the terrain: polygons filled with snow to a thickness.
+    /// Release areas on the terrain: polygons (intervals in 2-D) filled with snow to a thickness.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub release: Vec<Release>,
     #[serde(default)]
     pub walls: Walls,
-    /// Terrain from a digital elevation model: solid below its surface.
+    /// Terrain from a digital elevation model (a profile in 2-D): solid below its surface.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub terrain: Option<Terrain>,
     pub resolution: Resolution,
@@ -219,7 +219,8 @@ pub struct FluidBlock {
 /// A release area on the terrain (see [`super::release`]): the lattice points above the
 /// polygon whose normal distance from the surface is within `thickness` (beyond the dx/2
 /// every fluid keeps from a wall), so the released volume is the polygon's area on the
-/// slope times the thickness. Needs `[terrain]`.
+/// slope times the thickness. Needs `[terrain]`. A 2-D scene's release is an `interval`
+/// of x instead, and holds the interval's length along the profile times the thickness.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Release {
@@ -227,6 +228,9 @@ pub struct Release {
     /// north-west corner); the first point may be repeated at the end. Or `file`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub polygon: Option<Vec<[f64; 2]>>,
+    /// A 2-D scene's release: [x0, x1] in scene metres along x (instead of an outline).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interval: Option<[f64; 2]>,
     /// A GeoJSON file (Polygon or MultiPolygon, bare or in Features) in the terrain grid's
     /// map coordinates (easting, northing), relative to the scene file's directory.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -283,12 +287,18 @@ pub struct Walls {
 
 /// Terrain from a digital elevation model (see [`super::terrain`] for the axes: x east,
 /// y up = elevation, z south, from the grid's north-west corner). Gravity must point down -y.
+/// A 2-D scene's terrain is a profile h(x): a `.csv` of `distance,height` rows, or a grid
+/// sampled along `path`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Terrain {
     /// ESRI ASCII grid (.asc) or grayscale PNG height map (8 or 16 bits), relative to the
-    /// scene file's directory and inside it.
+    /// scene file's directory and inside it; in a 2-D scene also a profile (.csv).
     pub file: String,
+    /// A 2-D scene on a grid: the polyline of scene (x, z) points [m] along which the grid
+    /// is sampled; the horizontal distance along it from its first point is the scene's x.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<Vec<[f64; 2]>>,
     /// A PNG height map's pixel size [m] (an ESRI grid carries its own `cellsize`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cellsize: Option<f64>,
@@ -304,9 +314,12 @@ pub struct Terrain {
     /// and its hash, name the terrain's content).
     #[serde(default, skip_deserializing, skip_serializing_if = "Option::is_none")]
     pub sha256: Option<String>,
-    /// The grid, read when the scene file is loaded.
+    /// The grid of a 3-D scene, read when the scene file is loaded.
     #[serde(skip)]
     pub grid: Option<std::sync::Arc<super::terrain::Dem>>,
+    /// The profile of a 2-D scene, read (or sampled along `path`) when the scene file is loaded.
+    #[serde(skip)]
+    pub profile: Option<std::sync::Arc<super::terrain::Profile>>,
 }
 
 impl Terrain {
@@ -325,6 +338,30 @@ impl Terrain {
                 }
             }
             super::terrain::Dem::parse_asc(bytes)
+        }
+    }
+
+    /// Whether `file` is a profile, by its extension `.csv` (any case).
+    pub fn is_profile_file(&self) -> bool {
+        std::path::Path::new(&self.file).extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"))
+    }
+
+    /// Reads a 2-D scene's profile from the file's bytes: a CSV profile, or the grid
+    /// ([`Self::read_grid`]) sampled along `path`.
+    pub fn read_profile(&self, bytes: &[u8]) -> Result<super::terrain::Profile, String> {
+        if self.is_profile_file() {
+            return super::terrain::Profile::parse_csv(bytes);
+        }
+        let path = self.path.as_deref().ok_or("a 2-D scene samples a grid along terrain.path = [[x0, z0], [x1, z1], ...]; add it, or give a .csv profile")?;
+        super::terrain::Profile::along(&self.read_grid(bytes)?, path)
+    }
+
+    /// The surface that was read: the grid, or the profile.
+    pub fn ground(&self) -> Option<super::terrain::Ground> {
+        match (&self.grid, &self.profile) {
+            (Some(d), _) => Some(super::terrain::Ground::Dem(d.clone())),
+            (None, Some(p)) => Some(super::terrain::Ground::Profile(p.clone())),
+            (None, None) => None,
         }
     }
 }

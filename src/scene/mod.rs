@@ -38,12 +38,20 @@ pub fn load(path: &Path) -> Result<SceneFile> {
         .map_err(|_| Error::input(format!("{shown}: scene file is not UTF-8 text")))?;
     let mut scene = parse(text, &shown)?;
     let mut referenced = Vec::new();
+    let flat = scene.domain.is_2d();
     if let Some(t) = scene.terrain.as_mut() {
         let grid_bytes = reference::read_reference(path, "terrain.file", &t.file)?;
-        let dem = t.read_grid(&grid_bytes)
-            .map_err(|e| Error::input(format!("{shown}: terrain.file = \"{}\": {e}", t.file)))?;
-        t.sha256 = Some(dem.sha256.clone());
-        t.grid = Some(std::sync::Arc::new(dem));
+        let bad = |e: String| Error::input(format!("{shown}: terrain.file = \"{}\": {e}", t.file));
+        if flat {
+            // validate() has refused a 2-D scene on a grid without a path.
+            let profile = t.read_profile(&grid_bytes).map_err(bad)?;
+            t.sha256 = Some(profile.sha256.clone());
+            t.profile = Some(std::sync::Arc::new(profile));
+        } else {
+            let dem = t.read_grid(&grid_bytes).map_err(bad)?;
+            t.sha256 = Some(dem.sha256.clone());
+            t.grid = Some(std::sync::Arc::new(dem));
+        }
         referenced.push((t.file.clone(), grid_bytes));
         validate::terrain(&scene).map_err(|m| Error::input(format!("{shown}: {m}")))?;
     }

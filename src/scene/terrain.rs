@@ -1,5 +1,6 @@
 //! Terrain from a digital elevation model: an ESRI ASCII grid (`.asc`, the format AvaFrame,
-//! RAMMS and r.avaflow exchange), read into heights on the scene's axes.
+//! RAMMS and r.avaflow exchange), read into heights on the scene's axes; and, for a 2-D
+//! scene, a [`Profile`]: heights along x from a CSV, or a grid sampled along a path.
 //!
 //! Axes: scene x is easting from the grid's west edge, scene z is the distance south of
 //! its north edge (the grid's first row), scene y is the elevation. That keeps the scene
@@ -185,6 +186,177 @@ impl Dem {
     }
 }
 
+/// The terrain of a 2-D scene: a profile, the height h(x) at strictly increasing
+/// distances x [m] (scene x, horizontal), linear between them and extended with the end
+/// segments' slope beyond them, as a grid is beyond its outermost centres. Read from a CSV
+/// of `distance,height` rows, or sampled from a DEM along a path ([`Profile::along`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Profile {
+    pub x: Vec<f64>,
+    pub h: Vec<f64>,
+    /// SHA-256 of the file it was read from (the CSV, or the DEM a path samples).
+    pub sha256: String,
+}
+
+impl Profile {
+    /// A profile of the points (x, h): at least 2, finite, x strictly increasing.
+    pub fn new(x: Vec<f64>, h: Vec<f64>, sha256: String) -> Result<Profile, String> {
+        if x.len() < 2 || x.len() != h.len() {
+            return Err(format!("{} points; a profile needs at least 2", x.len().min(h.len())));
+        }
+        if let Some(k) = (1..x.len()).find(|&k| x[k] <= x[k - 1]) {
+            return Err(format!("point {k}: distance {} does not increase on {} before it; give distances strictly increasing", x[k], x[k - 1]));
+        }
+        Ok(Profile { x, h, sha256 })
+    }
+
+    /// Reads a CSV profile: one `distance,height` row per point [m], distance the
+    /// horizontal scene x, strictly increasing; a header line first is allowed, as are
+    /// blank lines and `#` comments. Each error names the line.
+    pub fn parse_csv(bytes: &[u8]) -> Result<Profile, String> {
+        let text = std::str::from_utf8(bytes).map_err(|_| "not a CSV profile: the file is not text".to_string())?;
+        let (mut x, mut h) = (Vec::new(), Vec::new());
+        let mut first = true;
+        for (n, raw) in text.lines().enumerate() {
+            let line = raw.trim();
+            if line.is_empty() || line.starts_with('#') {
+                continue;
+            }
+            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+            let numbers: Vec<Option<f64>> = fields.iter().map(|f| f.parse::<f64>().ok()).collect();
+            if std::mem::take(&mut first) && numbers.iter().all(Option::is_none) {
+                continue; // the header
+            }
+            let at = n + 1;
+            if fields.len() != 2 {
+                return Err(format!("line {at}: `{line}` has {} fields; give `distance,height` in m", fields.len()));
+            }
+            let mut pair = [0.0; 2];
+            for (k, (f, v)) in fields.iter().zip(&numbers).enumerate() {
+                pair[k] = v.filter(|v| v.is_finite()).ok_or_else(|| format!("line {at}: `{f}` is not a finite number"))?;
+            }
+            let [d, z] = pair;
+            if z.abs() > 1.0e5 || d.abs() > 1.0e7 {
+                return Err(format!("line {at}: ({d}, {z}) is not within 10 000 km along and 100 km in height"));
+            }
+            if let Some(&prev) = x.last()
+                && d <= prev
+            {
+                return Err(format!("line {at}: distance {d} does not increase on the line before ({prev}); give distances strictly increasing"));
+            }
+            x.push(d);
+            h.push(z);
+        }
+        if x.len() < 2 {
+            return Err(format!("a profile needs at least 2 `distance,height` rows, the file has {}", x.len()));
+        }
+        Profile::new(x, h, sha256_hex(bytes))
+    }
+
+    /// The profile of `dem` along a polyline of scene (x, z) points on the grid: the height
+    /// at every path point and every quarter cell between them, at x = the horizontal
+    /// distance along the path from its first point.
+    pub fn along(dem: &Dem, path: &[[f64; 2]]) -> Result<Profile, String> {
+        let (ex, ez) = dem.extent();
+        if let Some(k) = path.iter().position(|p| !(p[0] >= 0.0 && p[0] <= ex && p[1] >= 0.0 && p[1] <= ez)) {
+            return Err(format!(
+                "terrain.path[{k}] = [{}, {}] is off the grid, which covers x in [0, {ex}] and z in [0, {ez}] m from its north-west corner",
+                path[k][0], path[k][1]
+            ));
+        }
+        let (mut x, mut h) = (vec![0.0], vec![dem.height(path[0][0], path[0][1])]);
+        let mut s0 = 0.0;
+        for w in path.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            let n = (len / (0.25 * dem.cellsize)).ceil().max(1.0) as usize;
+            for k in 1..=n {
+                let f = k as f64 / n as f64;
+                x.push(s0 + f * len);
+                h.push(dem.height(a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])));
+            }
+            s0 += len;
+        }
+        Profile::new(x, h, dem.sha256.clone())
+    }
+
+    /// The first and last distance [m].
+    pub fn extent(&self) -> (f64, f64) {
+        (self.x[0], self.x[self.x.len() - 1])
+    }
+
+    /// The segment [x_k, x_k+1] that holds `x` (the one to the right at a point, the end
+    /// segments beyond the ends).
+    fn segment(&self, x: f64) -> usize {
+        self.x.partition_point(|&p| p <= x).saturating_sub(1).min(self.x.len() - 2)
+    }
+
+    /// The height at `x`, linear between the points, extended beyond the ends.
+    pub fn height(&self, x: f64) -> f64 {
+        let k = self.segment(x);
+        self.h[k] + self.slope_of(k) * (x - self.x[k])
+    }
+
+    /// The slope dh/dx at `x` (of the segment to the right at a point).
+    pub fn slope(&self, x: f64) -> f64 {
+        self.slope_of(self.segment(x))
+    }
+
+    fn slope_of(&self, k: usize) -> f64 {
+        (self.h[k + 1] - self.h[k]) / (self.x[k + 1] - self.x[k])
+    }
+
+    /// The y component of the unit upward normal at `x`: 1 / sqrt(1 + h'^2).
+    pub fn normal_y(&self, x: f64) -> f64 {
+        let s = self.slope(x);
+        1.0 / (1.0 + s * s).sqrt()
+    }
+
+    /// The smallest normal y component of any segment (the steepest).
+    pub fn steepest_normal_y(&self) -> f64 {
+        (0..self.x.len() - 1).map(|k| 1.0 / (1.0 + self.slope_of(k).powi(2)).sqrt()).fold(1.0, f64::min)
+    }
+
+    /// The length along the surface between distances `a` <= `b` [m] (exact: the profile
+    /// is straight between its points).
+    pub fn length(&self, a: f64, b: f64) -> f64 {
+        let mut cuts: Vec<f64> = vec![a];
+        cuts.extend(self.x.iter().copied().filter(|&p| p > a && p < b));
+        cuts.push(b);
+        cuts.windows(2).map(|w| (w[1] - w[0]) * (1.0 + self.slope(0.5 * (w[0] + w[1])).powi(2)).sqrt()).sum()
+    }
+
+    /// The lowest and highest point.
+    pub fn height_range(&self) -> (f64, f64) {
+        self.h.iter().fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)))
+    }
+}
+
+/// The solid surface a scene sits on: a DEM (3-D) or a profile (2-D, independent of z).
+#[derive(Clone, Debug)]
+pub enum Ground {
+    Dem(std::sync::Arc<Dem>),
+    Profile(std::sync::Arc<Profile>),
+}
+
+impl Ground {
+    /// The surface height under scene (x, z).
+    pub fn height(&self, x: f64, z: f64) -> f64 {
+        match self {
+            Ground::Dem(d) => d.height(x, z),
+            Ground::Profile(p) => p.height(x),
+        }
+    }
+
+    /// The y component of the unit upward surface normal at (x, z).
+    pub fn normal_y(&self, x: f64, z: f64) -> f64 {
+        match self {
+            Ground::Dem(d) => d.normal_y(x, z),
+            Ground::Profile(p) => p.normal_y(x),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::Dem;
@@ -279,5 +451,46 @@ mod tests {
             let e = Dem::parse_asc(text.as_bytes()).unwrap_err();
             assert!(e.contains(why), "{why}: {e}");
         }
+    }
+
+    #[test]
+    fn a_csv_profile_is_piecewise_linear_and_extended_beyond_its_ends() {
+        let csv = "distance,height\n0, 1\n# a kink\n2,0\n\n3,0.5\n";
+        let p = super::Profile::parse_csv(csv.as_bytes()).unwrap();
+        assert_eq!((p.x.clone(), p.h.clone()), (vec![0.0, 2.0, 3.0], vec![1.0, 0.0, 0.5]));
+        for (x, want) in [(-1.0, 1.5), (0.0, 1.0), (1.0, 0.5), (2.0, 0.0), (2.5, 0.25), (4.0, 1.0)] {
+            assert!((p.height(x) - want).abs() < 1e-12, "h({x}) = {}, want {want}", p.height(x));
+        }
+        assert!((p.normal_y(1.0) - 1.0 / 1.25f64.sqrt()).abs() < 1e-12);
+        assert!((p.length(1.0, 2.5) - (1.25f64.sqrt() + 0.5 * 1.25f64.sqrt())).abs() < 1e-12);
+        assert_eq!(p.extent(), (0.0, 3.0));
+        assert!((p.steepest_normal_y() - 1.0 / 1.25f64.sqrt()).abs() < 1e-12);
+        // Without a header, with Windows line ends.
+        assert_eq!(super::Profile::parse_csv(b"0,1\r\n1,2\r\n").unwrap().h, vec![1.0, 2.0]);
+        for (text, why) in [
+            ("x,h\n0,1\n0,2\n", "line 3: distance 0 does not increase"),
+            ("0,1\n1,abc\n", "line 2: `abc` is not a finite number"),
+            ("0,1\n1,2,3\n", "line 2: `1,2,3` has 3 fields"),
+            ("0,1\n", "the file has 1"),
+            ("0,1\n1,nan\n", "not a finite number"),
+        ] {
+            let e = super::Profile::parse_csv(text.as_bytes()).unwrap_err();
+            assert!(e.contains(why), "{why}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_grid_sampled_along_a_path_is_its_profile() {
+        let d = Dem::parse_asc(plane_asc().as_bytes()).unwrap();
+        // Along z = 0.6 eastwards the plane h = 2 - 0.5 x + 0.25 z falls 0.5 per metre; then
+        // southwards along x = 1.5 it rises 0.25 per metre.
+        let p = super::Profile::along(&d, &[[0.2, 0.6], [1.5, 0.6], [1.5, 1.4]]).unwrap();
+        assert!((p.extent().1 - 2.1).abs() < 1e-12);
+        for s in [0.0, 0.7, 1.3, 1.8, 2.1] {
+            let (x, z) = if s <= 1.3 { (0.2 + s, 0.6) } else { (1.5, 0.6 + s - 1.3) };
+            assert!((p.height(s) - (2.0 - 0.5 * x + 0.25 * z)).abs() < 1e-9, "s = {s}");
+        }
+        let e = super::Profile::along(&d, &[[0.2, 0.6], [2.5, 0.6]]).unwrap_err();
+        assert!(e.contains("terrain.path[1]") && e.contains("off the grid"), "{e}");
     }
 }

@@ -91,7 +91,22 @@ pub(super) fn validate(s: &Scene) -> Check {
         if s.terrain.is_none() {
             return Err(format!("{key}: a release area lies on the terrain; add a [terrain] section (or use a [[fluid]] block)"));
         }
+        if d.is_2d() {
+            if r.polygon.is_some() || r.file.is_some() {
+                let what = if r.polygon.is_some() { "polygon" } else { "file" };
+                return Err(format!("{key}.{what}: a 2-D scene's release is an interval of its profile; give interval = [x0, x1] (scene metres along x) instead"));
+            }
+            let [x0, x1] = r.interval.ok_or_else(|| format!("{key}: give the release as interval = [x0, x1] (scene metres along x) in a 2-D scene"))?;
+            finite(&format!("{key}.interval[0]"), x0)?;
+            finite(&format!("{key}.interval[1]"), x1)?;
+            if x1 <= x0 {
+                return Err(format!("{key}.interval = [{x0}, {x1}]: give [x0, x1] with x1 > x0"));
+            }
+        } else if r.interval.is_some() {
+            return Err(format!("{key}.interval: an interval is a 2-D scene's release (domain.dimensions = 2); give a 3-D release as polygon = [[x, z], ...] or file (GeoJSON)"));
+        }
         match (&r.polygon, &r.file) {
+            _ if d.is_2d() => {}
             (Some(_), Some(_)) => return Err(format!("{key}: give `polygon` or `file`, not both")),
             (None, None) => return Err(format!("{key}: give the outline as `polygon` = [[x, z], ...] (scene metres) or `file` (GeoJSON)")),
             (Some(p), None) => {
@@ -132,6 +147,39 @@ pub(super) fn validate(s: &Scene) -> Check {
     }
 
     if let Some(t) = &s.terrain {
+        let file = &t.file;
+        match (d.is_2d(), t.is_profile_file(), &t.path) {
+            (false, true, _) => {
+                return Err(format!("terrain.file = \"{file}\": a height profile (.csv) is for a 2-D scene (domain.dimensions = 2); give a 3-D scene an ESRI grid (.asc) or a PNG height map"));
+            }
+            (false, false, Some(_)) => {
+                return Err("terrain.path: sampling the grid along a path makes a 2-D scene's profile; remove terrain.path, or set domain.dimensions = 2".into());
+            }
+            (true, false, None) => {
+                return Err(format!("terrain.file = \"{file}\": a 2-D scene's terrain is a profile, height over x; give a .csv of distance,height rows, or add terrain.path = [[x0, z0], [x1, z1], ...] to sample this grid along a line"));
+            }
+            (true, true, Some(_)) => return Err(format!("terrain.path: \"{file}\" is a profile already; remove terrain.path (it samples a grid)")),
+            (true, true, None) => {
+                for (key, given) in [("cellsize", t.cellsize.is_some()), ("elevation", t.elevation.is_some()), ("origin", t.origin.is_some())] {
+                    if given {
+                        return Err(format!("terrain.{key} is for PNG height maps; a CSV profile gives distances and heights in m, remove terrain.{key}"));
+                    }
+                }
+            }
+            (true, false, Some(p)) => {
+                if p.len() < 2 {
+                    return Err(format!("terrain.path has {} point(s); give at least two, [[x0, z0], [x1, z1], ...]", p.len()));
+                }
+                for (k, q) in p.iter().enumerate() {
+                    finite(&format!("terrain.path[{k}][0]"), q[0])?;
+                    finite(&format!("terrain.path[{k}][1]"), q[1])?;
+                    if k > 0 && *q == p[k - 1] {
+                        return Err(format!("terrain.path[{k}] = [{}, {}] repeats the point before it; give distinct consecutive points", q[0], q[1]));
+                    }
+                }
+            }
+            (false, false, None) => {}
+        }
         if let Some(c) = t.cellsize {
             range("terrain.cellsize", c, 0.0, 1.0e5, true, "a PNG height map's pixel size in m")?;
         }
@@ -255,11 +303,14 @@ fn mixture(m: &Mixture) -> Check {
     Ok(())
 }
 
-/// Checks that need the terrain's grid (after it is read): gravity along -y (the grid's
+/// Checks that need the terrain's grid or profile (after it is read): gravity along -y (the grid's
 /// elevation axis), no periodic y, and a domain that the grid covers in x and z and whose
 /// height range the surface crosses.
 pub(super) fn terrain(s: &Scene) -> Check {
     let Some(t) = &s.terrain else { return Ok(()) };
+    if let Some(p) = &t.profile {
+        return profile(s, p);
+    }
     let Some(dem) = &t.grid else { return Ok(()) };
     let g = s.gravity.acceleration();
     if g[0] != 0.0 || g[2] != 0.0 || g[1] >= 0.0 {
@@ -285,6 +336,37 @@ pub(super) fn terrain(s: &Scene) -> Check {
     if hi < d.min[1] || lo > d.max[1] {
         return Err(format!(
             "domain: y in [{}, {}] m does not reach the terrain, whose elevations are {lo} to {hi} m; set domain.min[1]/max[1] around them",
+            d.min[1], d.max[1]
+        ));
+    }
+    Ok(())
+}
+
+/// The checks of [`terrain`] for a 2-D scene's profile: gravity along -y, no periodic y, a
+/// domain whose x extent the profile covers and whose height range it crosses.
+fn profile(s: &Scene, p: &super::terrain::Profile) -> Check {
+    let g = s.gravity.acceleration();
+    if g[0] != 0.0 || g[1] >= 0.0 {
+        return Err(format!(
+            "terrain: gravity must point down the profile's height axis, -y (now [{}, {}]); set gravity.vector = [0, -9.81]",
+            g[0], g[1]
+        ));
+    }
+    let d = &s.domain;
+    if d.periodic[1] {
+        return Err("terrain: domain.periodic[1] (y, the height axis) cannot be periodic over a terrain".into());
+    }
+    let (x0, x1) = p.extent();
+    if d.min[0] < x0 || d.max[0] > x1 {
+        return Err(format!(
+            "domain: [{}, {}] on x reaches beyond the terrain profile, which covers [{x0}, {x1}] m; shrink the domain or extend the profile",
+            d.min[0], d.max[0]
+        ));
+    }
+    let (lo, hi) = p.height_range();
+    if hi < d.min[1] || lo > d.max[1] {
+        return Err(format!(
+            "domain: y in [{}, {}] m does not reach the terrain, whose heights are {lo} to {hi} m; set domain.min[1]/max[1] around them",
             d.min[1], d.max[1]
         ));
     }

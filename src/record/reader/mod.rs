@@ -185,12 +185,41 @@ impl LogReader {
     }
 
     /// The terrain grid of a run on a DEM, from the attachment of the file its resolved
-    /// scene names (`None` for a scene without terrain).
+    /// scene names (`None` for a scene without terrain, and for a 2-D scene, whose terrain
+    /// is a [`Self::profile`]).
     pub fn terrain(&self) -> Result<Option<crate::scene::terrain::Dem>> {
+        let Some((terrain, bytes)) = self.terrain_file(false)? else { return Ok(None) };
+        terrain
+            .read_grid(&bytes)
+            .map(Some)
+            .map_err(|e| Error::input(format!("{}: the attached terrain grid {}: {e}", self.path.display(), terrain.file)))
+    }
+
+    /// The terrain profile of a 2-D run, from the attachment of the file its resolved scene
+    /// names (`None` for a scene without terrain, and for a 3-D scene).
+    pub fn profile(&self) -> Result<Option<crate::scene::terrain::Profile>> {
+        let Some((terrain, bytes)) = self.terrain_file(true)? else { return Ok(None) };
+        terrain
+            .read_profile(&bytes)
+            .map(Some)
+            .map_err(|e| Error::input(format!("{}: the attached terrain profile {}: {e}", self.path.display(), terrain.file)))
+    }
+
+    /// Whether the run's resolved scene is 2-D (`domain.dimensions = 2`).
+    pub fn is_2d(&self) -> bool {
+        self.resolved_scene().is_some_and(|r| r["scene"]["domain"]["dimensions"].as_u64() == Some(2))
+    }
+
+    /// The resolved scene's terrain section and its attached file, when the run has a
+    /// terrain and is 2-D (`flat`) or 3-D as asked.
+    fn terrain_file(&self, flat: bool) -> Result<Option<(crate::scene::Terrain, Vec<u8>)>> {
         let resolved = self.resolved_scene();
         let Some(mut section) = resolved.as_ref().map(|r| r["scene"]["terrain"].clone()).filter(|t| !t.is_null()) else {
             return Ok(None);
         };
+        if self.is_2d() != flat {
+            return Ok(None);
+        }
         // The content hash is recorded for the scene's identity, not read from scenes.
         if let Some(t) = section.as_object_mut() {
             t.remove("sha256");
@@ -201,11 +230,8 @@ impl LogReader {
         let file = &terrain.file;
         let bytes = self
             .attachment(file)
-            .ok_or_else(|| Error::input(format!("{shown}: the run's terrain grid {file} is not attached to the log")))?;
-        terrain
-            .read_grid(&bytes)
-            .map(Some)
-            .map_err(|e| Error::input(format!("{shown}: the attached terrain grid {file}: {e}")))
+            .ok_or_else(|| Error::input(format!("{shown}: the run's terrain {} {file} is not attached to the log", if flat { "profile" } else { "grid" })))?;
+        Ok(Some((terrain, bytes)))
     }
 
     /// Reads past damaged chunks (a failed CRC, a broken compression stream) instead of

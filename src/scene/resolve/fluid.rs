@@ -20,9 +20,25 @@ pub(super) struct Fluid {
     pub phi: Vec<f64>,
 }
 
+/// Where a release lies: a polygon's rings in (x, z), or a 2-D scene's interval of x.
+enum Outline {
+    Rings(Rings),
+    Interval(f64, f64),
+}
+
+impl Outline {
+    /// Whether the lattice column at `x` lies over it (an interval holds [x0, x1)).
+    fn covers(&self, x: [f64; 3]) -> bool {
+        match self {
+            Outline::Rings(rings) => crate::scene::release::contains(rings, x[0], x[2]),
+            Outline::Interval(x0, x1) => x[0] >= *x0 && x[0] < *x1,
+        }
+    }
+}
+
 /// A release area as placement needs it.
 struct ReleaseArea {
-    rings: Rings,
+    outline: Outline,
     thickness: f64,
     velocity: [f64; 3],
     phi: f64,
@@ -33,15 +49,18 @@ struct ReleaseArea {
 fn release_areas(scene: &Scene) -> Result<Vec<ReleaseArea>> {
     let mut releases = Vec::with_capacity(scene.release.len());
     for (i, r) in scene.release.iter().enumerate() {
-        let rings = r.outline().map_err(|e| Error::input(format!("release[{i}].{e}")))?;
+        let outline = match r.interval {
+            Some([x0, x1]) => Outline::Interval(x0, x1),
+            None => Outline::Rings(r.outline().map_err(|e| Error::input(format!("release[{i}].{e}")))?),
+        };
         let phi = if scene.mixture.is_some() { r.phi.unwrap_or(1.0) } else { 1.0 };
-        releases.push(ReleaseArea { rings, thickness: r.thickness, velocity: r.velocity, phi });
+        releases.push(ReleaseArea { outline, thickness: r.thickness, velocity: r.velocity, phi });
     }
     Ok(releases)
 }
 
 /// The velocity and phi of the release a lattice point `x` belongs to, given its normal
-/// distance `s` above the terrain: over the release's polygon, and from the dx/2 every fluid
+/// distance `s` above the terrain: over the release's polygon (interval), and from the dx/2 every fluid
 /// keeps off a wall up to the thickness beyond it (normal distances), so a column holds
 /// thickness / (dx n_y) particles on average: the slab's vertical extent. The first release
 /// that holds the point wins.
@@ -52,7 +71,7 @@ fn release_at(releases: &[ReleaseArea], dx: f64, x: [f64; 3], s: Option<f64>) ->
         .find(|r| {
             s >= 0.5 * dx - 1e-9 * dx
                 && s < r.thickness + 0.5 * dx - 1e-9 * dx
-                && crate::scene::release::contains(&r.rings, x[0], x[2])
+                && r.outline.covers(x)
         })
         .map(|r| (r.velocity, r.phi))
 }

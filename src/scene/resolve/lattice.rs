@@ -174,15 +174,20 @@ fn lattice_of(scene: &Scene) -> Result<Lattice> {
 /// Total volume of the fluid blocks and release areas (their area in 2-D; overlaps counted
 /// twice; only used to pick dx). A release holds its area on the slope times its
 /// thickness: the map area
-/// over the surface normal's y component, taken at the middle of its bounding box.
+/// over the surface normal's y component, taken at the middle of its bounding box; a 2-D
+/// interval its length along the profile times the thickness.
 fn fluid_volume(scene: &Scene) -> f64 {
     let axes = scene.domain.axes();
     let blocks: f64 = scene.fluid.iter().map(|b| axes.clone().map(|a| b.max[a] - b.min[a]).product::<f64>()).sum();
     let dem = scene.terrain.as_ref().and_then(|t| t.grid.as_ref());
+    let profile = scene.terrain.as_ref().and_then(|t| t.profile.as_ref());
     let releases: f64 = scene
         .release
         .iter()
         .filter_map(|r| {
+            if let Some([x0, x1]) = r.interval {
+                return Some(profile.map_or(x1 - x0, |p| p.length(x0, x1)) * r.thickness);
+            }
             let rings = r.outline().ok()?;
             let (lo, hi) = crate::scene::release::bounds(&rings);
             let ny = dem.map_or(1.0, |d| d.normal_y(0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])));

@@ -23,10 +23,9 @@ pub use plan::Plan;
 
 use super::format::*;
 use crate::model::Params;
-use crate::scene::terrain::Dem;
+use crate::scene::terrain::Ground;
 use crate::{Error, Result};
 use serde::Serialize;
-use std::sync::Arc;
 
 /// Command-line overrides of scene values.
 #[derive(Clone, Debug, Default)]
@@ -118,7 +117,7 @@ pub fn resolve(scene: &Scene, ov: &Overrides) -> Result<Resolved> {
 struct Surfaces {
     /// Each plane as (a point on it, its unit normal, pointing to the fluid side).
     planes: Vec<([f64; 3], [f64; 3])>,
-    terrain: Option<Arc<Dem>>,
+    terrain: Option<Ground>,
 }
 
 impl Surfaces {
@@ -127,7 +126,7 @@ impl Surfaces {
     fn of(scene: &Scene) -> Result<Surfaces> {
         let planes = scene.walls.plane.iter().map(|p| (p.point, normalize(p.normal))).collect();
         let terrain = match &scene.terrain {
-            Some(t) => Some(t.grid.clone().ok_or_else(|| {
+            Some(t) => Some(t.ground().ok_or_else(|| {
                 Error::input(format!("terrain.file = \"{}\": the grid is read when the scene is loaded from its file", t.file))
             })?),
             None => None,
@@ -141,7 +140,8 @@ impl Surfaces {
     }
 
     /// The normal distance of `x` above the terrain (the surface taken as locally planar:
-    /// the vertical gap times the normal's y component); `None` without a terrain.
+    /// the vertical gap times the normal's y component; a profile's at `x[0]` in 2-D);
+    /// `None` without a terrain.
     fn above(&self, x: [f64; 3]) -> Option<f64> {
         self.terrain.as_ref().map(|dem| (x[1] - dem.height(x[0], x[2])) * dem.normal_y(x[0], x[2]))
     }

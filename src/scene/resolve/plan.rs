@@ -52,13 +52,17 @@ pub(super) fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
             .release
             .iter()
             .map(|r| {
-                let Ok(rings) = r.outline() else { return 0 };
-                let (lo, hi) = crate::scene::release::bounds(&rings);
                 let cols = |a: usize, (l, h): (f64, f64)| {
                     let len = h.min(lat.dmax[a]) - l.max(d.min[a]);
                     if len > 0.0 { ((len / dx).ceil() + 1.0).min(lat.n_axis[a] as f64) as u64 } else { 0 }
                 };
                 let depth = ((r.thickness / (dx * steepest)).ceil() as u64 + 1).min(lat.n_axis[1]);
+                // A 2-D scene's interval: the columns over it, on the one plane z = 0.
+                if let Some([x0, x1]) = r.interval {
+                    return cols(0, (x0, x1)) * depth;
+                }
+                let Ok(rings) = r.outline() else { return 0 };
+                let (lo, hi) = crate::scene::release::bounds(&rings);
                 cols(0, (lo[0], hi[0])) * cols(2, (lo[1], hi[1])) * depth
             })
             .sum();
@@ -82,9 +86,9 @@ pub(super) fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
             layers * section.ceil() as u64
         })
         .sum();
-    // A terrain: one column per lattice point of the padded x-z face, each as deep as the
-    // wall over the steepest cell's normal.
-    let terrain: u64 = match scene.terrain.as_ref().and_then(|t| t.grid.as_ref()) {
+    // A terrain: one column per lattice point of the padded x-z face (the padded x axis in
+    // 2-D), each as deep as the wall over the steepest cell's normal.
+    let terrain: u64 = match scene.terrain.as_ref().and_then(|t| t.ground()) {
         Some(_) => {
             let columns: u64 = [0, 2].into_iter().map(padded_axis).product();
             columns * ((layers as f64 / steepest).ceil() as u64 + 1)
@@ -95,9 +99,13 @@ pub(super) fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
     Plan { dx, fluid, wall, cells: lat.grid.cell_count(), support_over_dx: lat.kernel.support() / dx }
 }
 
-/// The smallest y component of the terrain's surface normal over its cell centres (1
-/// without a terrain): how much deeper than along y a normal depth reaches.
+/// The smallest y component of the terrain's surface normal over its cell centres (over
+/// its segments for a profile; 1 without a terrain): how much deeper than along y a normal
+/// depth reaches.
 fn steepest_normal(scene: &Scene) -> f64 {
+    if let Some(p) = scene.terrain.as_ref().and_then(|t| t.profile.as_ref()) {
+        return p.steepest_normal_y();
+    }
     let Some(dem) = scene.terrain.as_ref().and_then(|t| t.grid.as_ref()) else { return 1.0 };
     let cs = dem.cellsize;
     (0..dem.nrows)

@@ -8,7 +8,7 @@
 use super::Surfaces;
 use super::lattice::Lattice;
 use super::{cross, dot, normalize, sub};
-use crate::scene::terrain::Dem;
+use crate::scene::terrain::Ground;
 use crate::scene::{Domain, Scene};
 
 /// Every wall particle of the scene: the box, the planes, the terrain.
@@ -127,8 +127,10 @@ fn plane_lattice(p0: [f64; 3], n: [f64; 3], d: &Domain, lat: &Lattice, out: &mut
 
 /// Terrain walls: under each lattice column, wall particles from normal depth dx/2 down to
 /// the wall thickness, spaced dx vertically (so their number density is 1/dx^3 at any
-/// slope, as on the plane lattice), kept inside the domain extended by the wall thickness.
-fn terrain_walls(dem: &Dem, d: &Domain, lat: &Lattice, out: &mut Vec<[f64; 3]>) {
+/// slope, as on the plane lattice; 1/dx^2 under a 2-D scene's profile, whose columns are
+/// the lattice's x positions on the plane z = 0), kept inside the domain extended by the
+/// wall thickness.
+fn terrain_walls(dem: &Ground, d: &Domain, lat: &Lattice, out: &mut Vec<[f64; 3]>) {
     let (dx, dmax, thickness) = (lat.dx, lat.dmax, lat.thickness);
     let lattice = |a: usize, i: i64| lat.coord(&d.min, a, i);
     let (rx, rz) = (index_range(d, lat, 0), index_range(d, lat, 2));
