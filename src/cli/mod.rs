@@ -27,7 +27,7 @@ pub enum Command {
     /// Draw a frame of a log as a PNG (--at T) or an animation as a GIF (--from/--to/--fps).
     Render(crate::render::RenderArgs),
     /// Peak flow thickness, velocity and pressure maps of a run on a terrain (.asc, .png),
-    /// and the AIMEC runout along a path.
+    /// and the AIMEC runout along a path; along the profile of a 2-D run (.csv, .png).
     Peaks(crate::peaks::PeaksArgs),
     /// Send a log to the Rerun viewer (a running one, a spawned one, or an .rrd file).
     Replay(crate::replay::ReplayArgs),

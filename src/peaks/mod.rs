@@ -13,7 +13,11 @@
 //!
 //! Each map keeps the largest value of every frame: the peak is as fine in time as the
 //! log's frames (`output.frame_every`).
+//!
+//! A 2-D run (`domain.dimensions = 2`) gets the same fields along its terrain profile, as a
+//! CSV and a plot, and the runout along the profile ([`profile`]).
 
+pub mod profile;
 pub mod raster;
 pub mod runout;
 
@@ -27,7 +31,9 @@ use std::path::{Path, PathBuf};
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Writes LOGSTEM_core_pft.asc (peak flow thickness, m), _core_pfv.asc (peak velocity, m/s) and \
 _core_ppr.asc (peak pressure rho v^2, Pa), each also as .png, and _cloud_* for a mixture, into the log's directory \
-(or -o DIR). Needs a run on a terrain ([terrain] in the scene).")]
+(or -o DIR). Needs a run on a terrain ([terrain] in the scene). A 2-D run writes LOGSTEM_core_peaks.csv (columns x, \
+height, pft, pfv, ppr along the profile, one row per bin of the run's spacing) and .png instead, and prints the \
+runout along the profile (no --path).")]
 pub struct PeaksArgs {
     /// Log (MCAP) of a run on a terrain.
     pub log: PathBuf,
@@ -68,13 +74,9 @@ pub fn compute(log: &LogReader) -> Result<(Peaks, Option<Peaks>)> {
         .ok_or_else(|| Error::input(format!("{shown}: the log has no resolved scene")))?;
     let params = &resolved["params"];
     let dx = params["dx"].as_f64().filter(|d| *d > 0.0).ok_or_else(|| Error::input(format!("{shown}: the resolved scene has no spacing")))?;
-    let mixture = params.get("mixture").filter(|m| !m.is_null());
-    let (core_phi, cloud_phi) = match mixture {
-        Some(m) => (m["core_phi"].as_f64().unwrap_or(0.5), m["cloud_phi"].as_f64().unwrap_or(0.01)),
-        None => (f64::NEG_INFINITY, f64::NEG_INFINITY),
-    };
+    let (mixture, core_phi, cloud_phi) = layer_phi(params);
     let empty = || Peaks { thickness: Raster::zeros_like(&dem), velocity: Raster::zeros_like(&dem), pressure: Raster::zeros_like(&dem) };
-    let (mut core, mut cloud) = (empty(), mixture.map(|_| empty()));
+    let (mut core, mut cloud) = (empty(), mixture.then(empty));
     let mut frames = 0usize;
     log.stream(Topics { frames: true, ..Topics::default() }, None, |m| {
         if let LogMessage::Frame(f) = m {
@@ -105,6 +107,15 @@ pub fn compute(log: &LogReader) -> Result<(Peaks, Option<Peaks>)> {
     Ok((core, cloud))
 }
 
+/// Whether the run is a mixture, and the phi from which a particle counts for the core and
+/// for the cloud (every particle is core in a single-phase run).
+fn layer_phi(params: &serde_json::Value) -> (bool, f64, f64) {
+    match params.get("mixture").filter(|m| !m.is_null()) {
+        Some(m) => (true, m["core_phi"].as_f64().unwrap_or(0.5), m["cloud_phi"].as_f64().unwrap_or(0.01)),
+        None => (false, f64::NEG_INFINITY, f64::NEG_INFINITY),
+    }
+}
+
 /// `powder peaks`.
 pub fn run(a: &PeaksArgs) -> Result<()> {
     let path = a.path.as_deref().map(runout::Path::parse).transpose().map_err(|e| Error::input(format!("--path: {e}")))?;
@@ -123,6 +134,9 @@ pub fn run(a: &PeaksArgs) -> Result<()> {
     let stem = a.log.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
     let mut log = LogReader::open(&a.log)?;
     log.skip_damaged(true);
+    if log.is_2d() {
+        return profile::run(a, &log, &dir, &stem);
+    }
     let (core, cloud) = compute(&log)?;
 
     let layers: Vec<(&str, &Peaks)> = std::iter::once(("core", &core)).chain(cloud.as_ref().map(|c| ("cloud", c))).collect();
