@@ -4,7 +4,7 @@
     python3 scripts/make_terrain.py            # (re)writes examples/terrain/
     python3 scripts/make_terrain.py --check    # fails if the committed files differ
 
-Two topographies, small enough for CI-sized runs (lab scale: metres, not kilometres; a
+Three topographies, small enough for CI-sized runs (lab scale: metres, not kilometres; a
 3D SPH run resolves the release thickness with several particles, so a real-scale slope
 would need millions of them):
 
@@ -12,6 +12,8 @@ would need millions of them):
   suite): h(x) = C (1 - x/f)^2 for x < f, flat beyond, with C = 0.5 m of drop over
   f = 1.5 m; the slope is 33.7 degrees at the top and eases to zero where the runout
   flat begins. Uniform across the slope (z).
+* slope_2d.csv: the same parabola as a 2-D scene's profile (distance,height rows every
+  5 cm, piecewise linear between them), for examples/slope_2d.toml.
 * alpine_gully.asc: a real-looking mountainside: a concave slope from 0.55 m down to a
   valley floor, cut by a gully that meanders down its middle, with a cirque at the top
   and a smooth roughness made of a fixed sum of sines (no random numbers, so the file is
@@ -43,15 +45,23 @@ def asc(heights, cellsize, xll, yll):
     return "\n".join(lines) + "\n"
 
 
+def parabola(x):
+    """AvaFrame's PF topography at lab scale: 0.5 m of drop over 1.5 m, then flat."""
+    drop, flat_at = 0.5, 1.5
+    return drop * (1.0 - x / flat_at) ** 2 if x < flat_at else 0.0
+
+
 def parabolic_slope():
-    drop, flat_at, length, cs = 0.5, 1.5, 2.4, 0.02
+    length, cs = 2.4, 0.02
     ncols, nrows = round(length / cs), 4
-
-    def h(x):
-        return drop * (1.0 - x / flat_at) ** 2 if x < flat_at else 0.0
-
-    row = [h((c + 0.5) * cs) for c in range(ncols)]
+    row = [parabola((c + 0.5) * cs) for c in range(ncols)]
     return asc([row] * nrows, cs, 0.0, 0.0)
+
+
+def slope_2d():
+    step, n = 0.05, 48
+    rows = [f"{k * step:.2f},{parabola(k * step):.5f}" for k in range(n + 1)]
+    return "distance,height\n" + "\n".join(rows) + "\n"
 
 
 # The alpine gully's grid: 1.2 m east-west, 0.8 m north-south, 2 cm cells, georeferenced
@@ -102,6 +112,7 @@ FILES = {
     "parabolic_slope.asc": parabolic_slope,
     "alpine_gully.asc": alpine_gully,
     "alpine_gully_release.geojson": alpine_gully_release,
+    "slope_2d.csv": slope_2d,
 }
 
 
