@@ -219,6 +219,7 @@ fn has_column(c: &Contents, entity: &str, column: &str) -> bool {
 fn replay_of_a_2d_log_uses_a_2d_view_of_points2d() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     simulate(d, "tank", TANK_2D);
     ok(&powder(d, &["replay", "tank.mcap", "--save", "tank.rrd"]));
     let c = rrd_contents(&d.join("tank.rrd"));
@@ -232,6 +233,20 @@ fn replay_of_a_2d_log_uses_a_2d_view_of_points2d() {
     // The per-metre units in the plot titles; the plots themselves as before.
     assert_eq!(view_class(&c, "Energy [J/m]"), ["TimeSeries"]);
     assert!(has_column(&c, "/diagnostics/kinetic_energy", "Scalars:scalars"));
+
+    assert!(!c["recording"].contains_key("/terrain"), "no terrain without one");
+
+    // A 2-D run on a terrain profile: the profile is a line in the same 2-D view, flipped
+    // as the particles are.
+    let scene = std::fs::read_to_string(repo.join("examples/slope_2d.toml")).unwrap();
+    std::fs::create_dir_all(d.join("terrain")).unwrap();
+    std::fs::copy(repo.join("examples/terrain/slope_2d.csv"), d.join("terrain/slope_2d.csv")).unwrap();
+    std::fs::write(d.join("slope.toml"), scene).unwrap();
+    ok(&powder(d, &["simulate", "slope.toml", "-o", "slope.mcap", "--backend", "cpu", "--quiet", "--until", "0.02"]));
+    ok(&powder(d, &["replay", "slope.mcap", "--save", "slope.rrd"]));
+    let c = rrd_contents(&d.join("slope.rrd"));
+    assert!(has_column(&c, "/terrain", "LineStrips2D:strips"), "/terrain: {:?}", c["recording"].get("/terrain"));
+    assert!(has_column(&c, "/terrain", "Transform3D:scale"));
 
     // A 3-D log keeps its 3-D view of Points3D.
     simulate(d, "box", BOX_3D);

@@ -171,6 +171,9 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     if let Some(dem) = log.terrain()? {
         v.log_terrain(&dem)?;
     }
+    if let Some(profile) = log.profile()? {
+        v.log_profile(&profile)?;
+    }
 
     let (mut frames, mut samples, mut seen_frames) = (0usize, 0usize, 0u64);
     let mut span: Option<(f64, f64)> = None;

@@ -9,7 +9,8 @@
 //!   ([`Space::Plane`]) Points2D of (x, y) instead, shown in a 2-D view.
 //! - `boundary`: the wall particles, static, light grey (Points2D for a 2-D run).
 //! - `terrain`: for a scene on a DEM, the grid as a shaded triangle mesh through its cell
-//!   centres, static, under the particles.
+//!   centres, static, under the particles; for a 2-D run on a profile, the profile as a
+//!   line in the plane.
 //! - `diagnostics/<name>`: one scalar series per diagnostic (`step` and `t` are the timelines).
 //! - `scene`: the run facts and the scene file, a markdown document, static.
 //! - `legend`: which field the colours show and the value range they span.
@@ -27,7 +28,8 @@ use rerun::blueprint::{
 };
 use rerun::external::arrow::array::{ArrayRef, Float32Array, UInt8Array, UInt32Array};
 use rerun::{
-    AnyValues, Color, Mesh3D, Points2D, Points3D, RecordingStream, RecordingStreamBuilder, Scalars, TextDocument, Transform3D,
+    AnyValues, Color, LineStrips2D, Mesh3D, Points2D, Points3D, RecordingStream, RecordingStreamBuilder, Scalars, TextDocument,
+    Transform3D,
 };
 
 use crate::draw::colormap::Range;
@@ -227,7 +229,7 @@ impl Viewer {
         .into();
         let right: ContainerLike = Vertical::new(plots.into_iter().chain([docs])).into();
         let space: ContainerLike = if self.planar {
-            Spatial2DView::new("Particles").with_origin("/").with_contents(["/particles", "/boundary"]).into()
+            Spatial2DView::new("Particles").with_origin("/").with_contents(["/particles", "/boundary", "/terrain"]).into()
         } else {
             Spatial3DView::new("Particles").with_origin("/").with_contents(["/particles", "/boundary", "/terrain"]).into()
         };
@@ -289,6 +291,16 @@ impl Viewer {
             .with_vertex_normals(normals)
             .with_albedo_factor(rerun::datatypes::Rgba32::from_rgb(TERRAIN_COLOR[0], TERRAIN_COLOR[1], TERRAIN_COLOR[2]));
         self.rec.log_static("terrain", &mesh).map_err(|e| rerun_error(&self.sink, e))
+    }
+
+    /// A 2-D run's terrain profile, height over x, as a line through its points in the
+    /// terrain's colour, static, with the particles' y flip so it lies under them.
+    pub fn log_profile(&self, profile: &crate::scene::terrain::Profile) -> Result<()> {
+        let line: Vec<[f32; 2]> = profile.x.iter().zip(&profile.h).map(|(&x, &h)| [x as f32, h as f32]).collect();
+        let color = Color::from_rgb(TERRAIN_COLOR[0], TERRAIN_COLOR[1], TERRAIN_COLOR[2]);
+        let strips = LineStrips2D::new([line]).with_colors([color]).with_radii([0.5 * self.radius]);
+        self.rec.log_static("terrain", &Transform3D::from_scale(Y_UP)).map_err(|e| rerun_error(&self.sink, e))?;
+        self.rec.log_static("terrain", &strips).map_err(|e| rerun_error(&self.sink, e))
     }
 
     /// The wall particles, once, static.

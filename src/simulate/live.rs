@@ -46,6 +46,9 @@ pub fn open(
     if let Some(dem) = res.scene.terrain.as_ref().and_then(|t| t.grid.as_ref()) {
         v.log_terrain(dem)?;
     }
+    if let Some(profile) = res.scene.terrain.as_ref().and_then(|t| t.profile.as_ref()) {
+        v.log_profile(profile)?;
+    }
     Ok(LiveTap::new(v))
 }
 
