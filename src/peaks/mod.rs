@@ -134,7 +134,7 @@ pub fn run(a: &PeaksArgs) -> Result<()> {
     let stem = a.log.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
     let mut log = LogReader::open(&a.log)?;
     log.skip_damaged(true);
-    if log.is_2d() {
+    if log.dimensions() == 2 {
         return profile::run(a, &log, &dir, &stem);
     }
     let (core, cloud) = compute(&log)?;

@@ -218,11 +218,6 @@ impl LogReader {
             .map_err(|e| Error::input(format!("{}: the attached terrain profile {}: {e}", self.path.display(), terrain.file)))
     }
 
-    /// Whether the run's resolved scene is 2-D (`domain.dimensions = 2`).
-    pub fn is_2d(&self) -> bool {
-        self.resolved_scene().is_some_and(|r| r["scene"]["domain"]["dimensions"].as_u64() == Some(2))
-    }
-
     /// The resolved scene's terrain section and its attached file, when the run has a
     /// terrain and is 2-D (`flat`) or 3-D as asked.
     fn terrain_file(&self, flat: bool) -> Result<Option<(crate::scene::Terrain, Vec<u8>)>> {
@@ -230,7 +225,7 @@ impl LogReader {
         let Some(mut section) = resolved.as_ref().map(|r| r["scene"]["terrain"].clone()).filter(|t| !t.is_null()) else {
             return Ok(None);
         };
-        if self.is_2d() != flat {
+        if (self.dimensions() == 2) != flat {
             return Ok(None);
         }
         // The content hash is recorded for the scene's identity, not read from scenes.
