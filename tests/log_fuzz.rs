@@ -6,7 +6,8 @@
 //! - a log cut at byte `c` gives back exactly the messages of the chunks that end by `c`
 //!   (counted independently: the chunk records are found by walking the MCAP records here);
 //! - a log with one flipped bit or one overwritten word loses at most the messages of the
-//!   chunk it hit (a damaged chunk is skipped by the readers that view logs, and refused
+//!   chunk it hit, also when the word is the header (opcode and length) of a record (a
+//!   damaged chunk is skipped by the readers that view logs, and refused
 //!   by `check` and `golden`, whose curves would have holes).
 //!
 //! Offsets come from a fixed-seed generator: the same cases every run.
@@ -30,23 +31,27 @@ fn make_log(dir: &Path) -> Vec<u8> {
     std::fs::read(dir.join("base.mcap")).unwrap()
 }
 
-/// (start, end) of every chunk record of the data section, walking the records from the
-/// magic: opcode (1 byte), length (8 bytes, little endian), body.
-fn chunk_spans(log: &[u8]) -> Vec<(usize, usize)> {
+/// (opcode, start, end) of every top-level record of the data section, walking the records
+/// from the magic: opcode (1 byte), length (8 bytes, little endian), body.
+fn data_records(log: &[u8]) -> Vec<(u8, usize, usize)> {
     let mut pos = 8;
     let mut out = Vec::new();
     while pos + 9 <= log.len() {
         let op = log[pos];
         let len = u64::from_le_bytes(log[pos + 1..pos + 9].try_into().unwrap()) as usize;
         let end = pos + 9 + len;
-        match op {
-            0x06 => out.push((pos, end)),
-            0x0F => break, // data end: the summary follows
-            _ => {}
+        if op == 0x0F {
+            break; // data end: the summary follows
         }
+        out.push((op, pos, end));
         pos = end;
     }
     out
+}
+
+/// (start, end) of every chunk record of the data section.
+fn chunk_spans(log: &[u8]) -> Vec<(usize, usize)> {
+    data_records(log).into_iter().filter(|r| r.0 == 0x06).map(|(_, s, e)| (s, e)).collect()
 }
 
 /// Messages (diagnostics, frames, boundary) the library reads from `path`, skipping damaged
@@ -156,12 +161,20 @@ fn flipped_bits_lose_at_most_the_chunk_they_hit() {
     }
     let in_chunk = |k: usize| upto[k] - if k == 0 { 0 } else { upto[k - 1] };
 
+    // 160 random changes, then the header (opcode and length) of every top-level record of
+    // the data section overwritten: the weak spot of a reader that walks the records, where
+    // a lost length would cost every record after it.
+    let headers: Vec<usize> = data_records(&log).iter().map(|r| r.1).filter(|&s| s >= spans[0].0).collect();
     let mut rng = Lcg(11);
     let (mut refused, mut lossless, mut cases) = (0, 0, 0);
-    for i in 0..160 {
+    for i in 0..160 + headers.len() {
         let mut bad = log.clone();
-        let at = rng.below(log.len());
-        if i % 4 == 3 {
+        let at = if i < 160 { rng.below(log.len()) } else { headers[i - 160] };
+        if i >= 160 {
+            for b in bad.iter_mut().skip(at).take(9) {
+                *b ^= 0x5A;
+            }
+        } else if i % 4 == 3 {
             // An overwritten 8-byte word (a wrong length, offset or time).
             for b in bad.iter_mut().skip(at).take(8) {
                 *b = rng.below(256) as u8;

@@ -5,8 +5,9 @@
 //!
 //! The index is built once at open, from the summary when it is intact and otherwise by
 //! [`super::recovery::scan`]; both give a [`FileIndex`], so the query side never asks where
-//! its index came from. The summary is believed only after its CRC checks out and every
-//! record it points to is found where it says.
+//! its index came from. The summary is believed once its CRC checks out and the records it
+//! points to are found where it says; one that is not (its header hit after the summary was
+//! written) stays listed and reads as damaged, so it costs only itself.
 
 use std::collections::BTreeMap;
 
@@ -78,17 +79,23 @@ pub(super) fn from_summary(map: &[u8], integrity: &mut Integrity) -> std::result
         .chunk_indexes
         .iter()
         .any(|c| !c.message_index_offsets.is_empty());
+    // A record the summary lists that is not where it says was damaged after the summary
+    // was written (its opcode or length field hit): it is kept in the index and reported as
+    // damaged when read, so one damaged record costs only itself. Only a summary none of
+    // whose records is found describes some other data and is not believed.
+    let listed = summary.chunk_indexes.len() + summary.metadata_indexes.len() + summary.attachment_indexes.len();
+    let found = summary
+        .chunk_indexes
+        .iter()
+        .filter(|c| matches!(record_at(map, c.chunk_start_offset, c.chunk_length), Some((op::CHUNK, _))))
+        .count()
+        + summary.metadata_indexes.iter().filter(|m| is_record(map, m.offset, m.length, op::METADATA)).count()
+        + summary.attachment_indexes.iter().filter(|a| is_record(map, a.offset, a.length, op::ATTACHMENT)).count();
+    if listed > 0 && found == 0 {
+        return Err("none of the records its summary lists is where the summary says".into());
+    }
     let mut chunks = Vec::with_capacity(summary.chunk_indexes.len());
     for ci in &summary.chunk_indexes {
-        match record_at(map, ci.chunk_start_offset, ci.chunk_length) {
-            Some((op::CHUNK, _)) => {}
-            _ => {
-                return Err(format!(
-                    "its summary points to a chunk at byte {} that is not there",
-                    ci.chunk_start_offset
-                ));
-            }
-        }
         let counts = if any_index || stats.message_count == 0 {
             Some(ci.message_index_offsets.keys().map(|&k| (k, 0)).collect())
         } else {
@@ -103,18 +110,16 @@ pub(super) fn from_summary(map: &[u8], integrity: &mut Integrity) -> std::result
             message_indexes: ci.message_index_offsets.clone(),
         });
     }
-    let metadata = checked_records(
-        map,
-        summary.metadata_indexes.iter().map(|m| (&m.name, m.offset, m.length)),
-        op::METADATA,
-        "metadata",
-    )?;
-    let attachments = checked_records(
-        map,
-        summary.attachment_indexes.iter().map(|a| (&a.name, a.offset, a.length)),
-        op::ATTACHMENT,
-        "attachment",
-    )?;
+    let metadata = summary
+        .metadata_indexes
+        .iter()
+        .map(|m| NamedRecord { name: m.name.clone(), offset: m.offset, length: m.length })
+        .collect();
+    let attachments = summary
+        .attachment_indexes
+        .iter()
+        .map(|a| NamedRecord { name: a.name.clone(), offset: a.offset, length: a.length })
+        .collect();
     let mut channels = BTreeMap::new();
     for (&id, ch) in &summary.channels {
         let (schema_name, schema_encoding) = match &ch.schema {
@@ -141,23 +146,9 @@ pub(super) fn from_summary(map: &[u8], integrity: &mut Integrity) -> std::result
     Ok(FileIndex { channels, chunks, metadata, attachments, time_ns })
 }
 
-/// The metadata or attachment records a summary index lists as (name, offset, length), each
-/// checked to be a record of kind `opcode` where the index says; `what` names the kind in
-/// the error.
-fn checked_records<'a>(
-    map: &[u8],
-    listed: impl Iterator<Item = (&'a String, u64, u64)>,
-    opcode: u8,
-    what: &str,
-) -> std::result::Result<Vec<NamedRecord>, String> {
-    let mut records = Vec::new();
-    for (name, offset, length) in listed {
-        if !matches!(record_at(map, offset, length), Some((o, _)) if o == opcode) {
-            return Err(format!("its {what} index for {name} is wrong"));
-        }
-        records.push(NamedRecord { name: name.clone(), offset, length });
-    }
-    Ok(records)
+/// Whether a record of kind `opcode` spans `length` bytes at `offset`.
+fn is_record(map: &[u8], offset: u64, length: u64, opcode: u8) -> bool {
+    matches!(record_at(map, offset, length), Some((o, _)) if o == opcode)
 }
 
 /// Verifies the footer and the summary section's CRC before `mcap::Summary::read` parses
