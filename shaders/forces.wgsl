@@ -1,6 +1,7 @@
 // Fluid accelerations (mirrors src/solver/cpu/forces.rs): interface-robust pressure force
 // (Hu & Adams 2006), Morris laminar viscosity, optional Monaghan artificial viscosity,
-// gravity. Walls take part with their Adami pressure and, for no-slip, ghost velocity.
+// gravity. Walls take part with their pressure and volume (wall_pressure.wgsl) and, for
+// no-slip, ghost velocity.
 
 #import common
 #import kernel
@@ -76,7 +77,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             if (r2 < P.support2) {
                 let r = sqrt(r2);
                 let s = wall[w];
-                f += pair_force(kernel_dw(r), d, r, me, Side(P.volume0, s.rho.x, s.vel_p.w, s.vel_p.xyz, me.mu), wall_viscous);
+                f += pair_force(kernel_dw(r), d, r, me, Side(s.rho.z, s.rho.x, s.vel_p.w, s.vel_p.xyz, me.mu), wall_viscous);
             }
         }
     }

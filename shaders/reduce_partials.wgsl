@@ -1,5 +1,5 @@
 // Per-workgroup partial reduction of the fluid state (mirrors src/solver/cpu/reduce.rs):
-// sums of mass, kinetic and potential energy and compression; maxima of compression, speed,
+// sums of mass, kinetic, potential and internal energy and compression; maxima of compression, speed,
 // acceleration and front; the lowest id failing the divergence guard. A fixed binary tree
 // in workgroup memory: the result does not depend on scheduling.
 
@@ -12,6 +12,7 @@
 @group(0) @binding(4) var<storage, read> dens: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> ids: array<u32>;
 @group(0) @binding(6) var<storage, read_write> partials: array<Partial>;
+@group(0) @binding(7) var<storage, read> wall: array<WallState>;
 
 var<workgroup> sh: array<Partial, 256>;
 
@@ -40,6 +41,7 @@ fn main(
         me.mass = m;
         me.kinetic = 0.5 * m * v2;
         me.potential = -m * dot(P.gravity.xyz, x);
+        me.internal = tait_energy(m, rho, rest_density(phi)) * P.pressure_scale;
         me.compression_sum = compression;
         me.compression_max = compression;
         me.speed_max = speed;
@@ -76,6 +78,15 @@ fn main(
         if (code != 0u) {
             me.bad_id = ids[i];
             me.bad_code = code;
+        }
+    }
+    // Summation walls store elastic energy too: thread i also adds walls i, i + T, ... (T the
+    // threads of the blocks that store a partial), a fixed order.
+    if (P.conservative != 0u) {
+        let stride = ((P.n_fluid + RG - 1u) / RG) * RG;
+        for (var k = i; k < P.n_wall; k += stride) {
+            let s = wall[k].rho;
+            me.internal += tait_energy(particle_mass(s.y), s.x, rest_density(s.y)) * P.pressure_scale;
         }
     }
     sh[t] = me;

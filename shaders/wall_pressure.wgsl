@@ -1,5 +1,7 @@
-// Wall pressure, density and ghost velocity from the fluid (mirrors
-// src/solver/cpu/wall_pressure.rs; Adami, Hu & Adams 2012, eq. 27-28, static walls).
+// Wall pressure, density, volume and ghost velocity from the fluid (mirrors
+// src/solver/cpu/wall_pressure.rs): extrapolated (Adami, Hu & Adams 2012, eq. 27-28, static
+// walls) or, with P.conservative, the wall's own number density (the fluid's sum plus the
+// fixed wall-wall sum carried in wall_pos.w) and the Tait pressure at it.
 
 #import common
 #import kernel
@@ -42,14 +44,27 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             }
         }
     }
+    if (P.conservative != 0u) {
+        let sigma = sw + wall_pos[w].w;
+        var phi = 1.0;
+        var ghost = vec3<f32>(0.0);
+        if (sw > 0.0) {
+            phi = sphi / sw;
+            ghost = -sv / sw;
+        }
+        let rho = particle_mass(phi) * sigma;
+        wall[w].vel_p = vec4<f32>(ghost, tait_pressure_at(rho, rest_density(phi)));
+        wall[w].rho = vec4<f32>(rho, phi, 1.0 / sigma, 0.0);
+        return;
+    }
     if (sw > 0.0) {
         var p = (spw + dot(gravity_at(clock.t0 + clock.elapsed), srw)) / sw;
         if (P.clamp_negative != 0u) { p = max(p, 0.0); }
         let phi = sphi / sw;
         wall[w].vel_p = vec4<f32>(-sv / sw, p);
-        wall[w].rho = vec4<f32>(tait_density_at(p, rest_density(phi)), phi, 0.0, 0.0);
+        wall[w].rho = vec4<f32>(tait_density_at(p, rest_density(phi)), phi, P.volume0, 0.0);
     } else {
         wall[w].vel_p = vec4<f32>(0.0);
-        wall[w].rho = vec4<f32>(P.rho0, 1.0, 0.0, 0.0);
+        wall[w].rho = vec4<f32>(P.rho0, 1.0, P.volume0, 0.0);
     }
 }

@@ -351,6 +351,8 @@ fn check_passes_on_the_log_it_was_made_from() {
             "density_error_mean",
             "kinetic_energy",
             "potential_energy",
+            "internal_energy",
+            "total_energy",
             "max_speed",
             "front_position"
         ]

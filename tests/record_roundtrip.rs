@@ -70,6 +70,8 @@ fn diag(step: u64, t: f64) -> Diagnostics {
         density_error_mean: 1e-4,
         kinetic_energy: 0.5 * 64.0 * (9.81 * t) * (9.81 * t),
         potential_energy: -64.0 * 9.81 * 0.5 * 9.81 * t * t + 10.0,
+        internal_energy: 1e-3 * t,
+        total_energy: 10.0 + 1e-3 * t,
         max_speed: 9.81 * t,
         front_position: 0.1 + 0.1 * t,
         ..Default::default()
@@ -608,8 +610,7 @@ fn inspect_json_parses_and_has_the_drift() {
 
     let (first, last) = (&w.diags[0], w.diags.last().unwrap());
     let mass_rel = (last.total_mass - first.total_mass) / first.total_mass;
-    let e0 = first.kinetic_energy + first.potential_energy;
-    let e1 = last.kinetic_energy + last.potential_energy;
+    let (e0, e1) = (first.total_energy, last.total_energy);
     let close = |a: &Value, b: f64| (a.as_f64().unwrap() - b).abs() <= 1e-12 * b.abs().max(1e-300);
     assert!(
         close(&v["drift"]["mass_relative_change"], mass_rel),
@@ -653,7 +654,7 @@ fn inspect_json_parses_and_has_the_drift() {
     assert_eq!(
         lines.next().unwrap(),
         "step,t,dt,total_mass,density_error_max,density_error_mean,kinetic_energy,\
-         potential_energy,max_speed,front_position"
+         potential_energy,internal_energy,total_energy,max_speed,front_position"
     );
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 51);

@@ -137,7 +137,7 @@ fn sph_params_match_gpu_params() {
         rho0, eos_b, gamma, c0, mu, alpha, cfl, max_speed, nu, wall_thickness, clamp_negative,
         support2, gravity_ramp, pressure_scale, two_phase, rho_plus, rho_minus, mu_plus, mu_minus,
         kappa, coupling_coef, loglap_coef, c_max, core_phi, cloud_phi, floor, lap_scale, mix_coef,
-        max_speed_scales, friction, _pad1, _pad2,
+        max_speed_scales, friction, conservative, _pad2,
     });
     assert_same_layout("Params", wgsl_layout(&pass_module(KernelKind::WendlandC2, "density"), "Params"), rust);
 }
@@ -155,7 +155,7 @@ fn partial_matches_gpu_partial() {
     let rust = rust_layout!(GpuPartial {
         mass, kinetic, potential, compression_sum, compression_max, speed_max, accel_max, front_max,
         phi_sum, air_sum, mixing_volume, core_front, cloud_front, cloud_top, phi_min, phi_max, bad_id,
-        bad_code, _pad0, _pad1,
+        bad_code, internal, _pad1,
     });
     assert_same_layout("Partial", wgsl_layout(&pass_module(KernelKind::WendlandC2, "reduce_partials"), "Partial"), rust);
 }

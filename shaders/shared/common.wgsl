@@ -58,12 +58,13 @@ struct Params {
     mix_coef: f32,    // 2 kappa / (V0 f_L)
     max_speed_scales: u32, // the speed limit scales with the particle's sound speed
     friction: f32,    // Coulomb coefficient of the bed (basal_friction.wgsl)
-    _pad1: u32,
+    conservative: u32, // 1: variational pair pressure, summation walls (numerics.pressure_force)
     _pad2: u32,
 }
 
 // Wall particle state written by wall_pressure.wgsl: ghost velocity and pressure in
-// `vel_p`, density in `rho.x`, the extrapolated phi in `rho.y`.
+// `vel_p`, density in `rho.x`, the extrapolated phi in `rho.y`, the volume the fluid sees
+// in `rho.z` (the rest volume, or 1/sigma_w for summation walls).
 struct WallState {
     vel_p: vec4<f32>,
     rho: vec4<f32>,
@@ -110,6 +111,27 @@ fn tait_pressure_at(rho: f32, rest: f32) -> f32 {
         p = max(p, 0.0);
     }
     return p;
+}
+
+// Elastic energy m * integral of p/rho^2 drho from rest to rho (Tait::internal_energy_at).
+// With x = rho/rest - 1 the bracket (s^(g-1) - 1)/(g - 1) + 1/s - 1 cancels to O(x^2) in f32,
+// so small compressions use its Taylor series to x^4 (relative error below x^3).
+fn tait_energy(m: f32, rho: f32, rest: f32) -> f32 {
+    let x = rho / rest - 1.0;
+    if (P.clamp_negative != 0u && x <= 0.0) { return 0.0; }
+    let g1 = P.gamma - 1.0;
+    var e: f32;
+    if (abs(x) < 0.02) {
+        let c2 = 0.5 * (g1 + 1.0);
+        let c3 = ((g1 - 1.0) * (g1 - 2.0) - 6.0) / 6.0;
+        let c4 = (g1 - 1.0) * (g1 - 2.0) * (g1 - 3.0) / 24.0 + 1.0;
+        e = x * x * (c2 + x * (c3 + x * c4));
+    } else if (abs(g1) < 1e-6) {
+        e = log(1.0 + x) + 1.0 / (1.0 + x) - 1.0;
+    } else {
+        e = (pow(1.0 + x, g1) - 1.0) / g1 + 1.0 / (1.0 + x) - 1.0;
+    }
+    return m * P.eos_b / rest * e;
 }
 
 fn tait_density_at(p: f32, rest: f32) -> f32 {

@@ -23,7 +23,7 @@ struct Partial {
     phi_max: f32,
     bad_id: u32,
     bad_code: u32,
-    _pad0: u32,
+    internal: f32, // elastic energy over the gradient lattice factor
     _pad1: u32,
 }
 
@@ -40,6 +40,7 @@ fn combine(a: Partial, b: Partial) -> Partial {
     r.mass = a.mass + b.mass;
     r.kinetic = a.kinetic + b.kinetic;
     r.potential = a.potential + b.potential;
+    r.internal = a.internal + b.internal;
     r.compression_sum = a.compression_sum + b.compression_sum;
     r.compression_max = max(a.compression_max, b.compression_max);
     r.speed_max = max(a.speed_max, b.speed_max);

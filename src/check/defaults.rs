@@ -119,6 +119,29 @@ pub fn tolerance(name: &str, values: &[f64], sc: &Scales) -> Tolerance {
                 ),
             )
         }
+        "internal_energy" => (
+            0.02,
+            0.002 * sc.energy.max(s),
+            format!(
+                "the elastic energy is second order in the compression (about 1e-3 to 1e-2), so f32 \
+                 resolves it to a few 1e-4 of itself: 2 % relative, plus 0.2 % of the energy the \
+                 flow exchanges ({:.3e} J) as for the kinetic energy",
+                sc.energy.max(s)
+            ),
+        ),
+        "total_energy" => {
+            let r = range(values);
+            (
+                1e-5,
+                0.002 * sc.energy.max(r),
+                format!(
+                    "carries the potential energy's constant (measured from the origin): 1e-5 \
+                     relative, as potential_energy, plus 0.2 % of the energy the flow exchanges \
+                     ({:.3e} J)",
+                    sc.energy.max(r)
+                ),
+            )
+        }
         "max_speed" => (
             0.01,
             0.002 * sc.speed.max(s),
@@ -208,6 +231,8 @@ mod tests {
             "density_error_mean",
             "kinetic_energy",
             "potential_energy",
+            "internal_energy",
+            "total_energy",
             "max_speed",
             "front_position",
             "dt",

@@ -76,8 +76,8 @@ fn drift(diags: &[Diagnostics]) -> Value {
     let (Some(a), Some(b)) = (diags.first(), diags.last()) else {
         return Value::Null;
     };
-    let e0 = a.kinetic_energy + a.potential_energy;
-    let e1 = b.kinetic_energy + b.potential_energy;
+    // The total energy: kinetic, potential and the fluid's elastic energy.
+    let (e0, e1) = (a.total_energy, b.total_energy);
     json!({
         "from_t": a.t,
         "to_t": b.t,
@@ -500,6 +500,8 @@ mod tests {
             density_error_mean: 0.001,
             kinetic_energy: 3.0,
             potential_energy: -4.0,
+            internal_energy: 0.5,
+            total_energy: -0.5,
             max_speed: 1.5,
             front_position: 0.25,
             snow_mass: Some(1.0),

@@ -16,6 +16,32 @@ pub enum Slip {
     FreeSlip,
 }
 
+/// How the pressure force is discretised (`numerics.pressure_force`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PressureForce {
+    /// Hu & Adams's interface-averaged pair pressure, -(V_i^2 + V_j^2) p~_ij grad W with the
+    /// density-weighted p~_ij, and Adami, Hu & Adams's (2012) walls, whose pressure is the
+    /// Shepard average of the neighbouring fluid's plus the hydrostatic rise, with the rest
+    /// volume. Accurate near a loaded wall, but neither part is the derivative of an energy:
+    /// an inviscid closed box without gravity gains kinetic energy (x6 in 0.7 s in
+    /// `tests/energy.rs`), which is why the examples carry artificial viscosity.
+    #[default]
+    Adami,
+    /// The variational pair form -(p_i V_i^2 + p_j V_j^2) grad W, and walls that carry a
+    /// number density (summed over fluid and wall neighbours as the fluid's is) and the
+    /// fluid's Tait pressure and volume at it. The force is then minus the gradient of the
+    /// elastic energy of fluid and walls together, so an inviscid run keeps its total energy
+    /// (to 1e-3 over 3 s in `tests/energy.rs`).
+    Conservative,
+}
+
+impl PressureForce {
+    pub fn is_default(&self) -> bool {
+        *self == PressureForce::Adami
+    }
+}
+
 /// SPH smoothing kernel.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]

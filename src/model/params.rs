@@ -89,6 +89,8 @@ pub struct Params {
     pub c0: f64,
     pub gamma: f64,
     pub clamp_negative_pressure: bool,
+    #[serde(default, skip_serializing_if = "super::choices::PressureForce::is_default")]
+    pub pressure_force: super::choices::PressureForce,
     pub gravity: [f64; 3],
     /// Time over which gravity is switched on [s] (0: at once).
     pub gravity_ramp: f64,

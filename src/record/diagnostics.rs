@@ -32,6 +32,14 @@ pub struct Diagnostics {
     pub kinetic_energy: f64,
     /// Sum of -m g.x over fluid particles, relative to the origin [J; J/m in 2-D].
     pub potential_energy: f64,
+    /// Elastic energy of the compressed fluid, sum of m times the integral of p/rho^2 drho
+    /// for the equation of state in use, over the pressure gradient's lattice factor (the
+    /// pressure force is divided by it, so this is the energy that force exchanges with the
+    /// motion) [J; J/m in 2-D].
+    pub internal_energy: f64,
+    /// kinetic + potential + internal energy: constant for an inviscid, conservative scheme
+    /// once gravity is fully on [J; J/m in 2-D].
+    pub total_energy: f64,
     /// Largest fluid particle speed [m/s].
     pub max_speed: f64,
     /// Largest fluid coordinate along the scene's front direction [m].
@@ -100,7 +108,7 @@ pub fn unit(column: &str, dimensions: u32) -> &'static str {
         "step" | "density_error_max" | "density_error_mean" | "phi_min" | "phi_max" => "1",
         "t" | "dt" => "s",
         "total_mass" | "snow_mass" | "air_mass" => if planar { "kg/m" } else { "kg" },
-        "kinetic_energy" | "potential_energy" => if planar { "J/m" } else { "J" },
+        "kinetic_energy" | "potential_energy" | "internal_energy" | "total_energy" => if planar { "J/m" } else { "J" },
         "mixing_volume" => if planar { "m^2" } else { "m^3" },
         "max_speed" => "m/s",
         "front_position" | "core_front" | "cloud_front" | "cloud_height" => "m",

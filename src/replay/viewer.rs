@@ -212,7 +212,7 @@ impl Viewer {
         let dims = if self.planar { 2 } else { 3 };
         let energy = format!("Energy [{}]", unit("kinetic_energy", dims));
         let mut plots = vec![
-            series(&energy, &["kinetic_energy", "potential_energy"]),
+            series(&energy, &["kinetic_energy", "potential_energy", "internal_energy", "total_energy"]),
             series("Density error [-]", &["density_error_max", "density_error_mean"]),
         ];
         if mixture {

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::model::is_zero;
-pub use crate::model::choices::{Formulation, KernelKind, Slip};
+pub use crate::model::choices::{Formulation, KernelKind, Slip, PressureForce};
 pub use crate::model::mixture::Mixture;
 
 /// A complete scene. See `examples/*.toml` and the README's scene reference.
@@ -427,6 +427,11 @@ pub struct Numerics {
     /// the resulting tension is an artefact, not physics.
     #[serde(default = "default_true")]
     pub clamp_negative_pressure: bool,
+    /// The pressure force's discretisation: `adami` (the default: interface-averaged pairs,
+    /// extrapolated wall pressure) or `conservative` (variational pairs, walls with their own
+    /// summation density: keeps the total energy). See README, "Energy budget".
+    #[serde(default, skip_serializing_if = "PressureForce::is_default")]
+    pub pressure_force: PressureForce,
     /// Speed [m/s] above which the run is declared diverged. Default: c0 (a flow faster
     /// than the artificial sound speed has left the weakly compressible regime); in a
     /// mixture each particle's own sound speed, c0 sqrt(rho0 / its rest density).
@@ -463,6 +468,7 @@ impl Default for Numerics {
             eos_exponent: default_gamma(),
             artificial_viscosity: 0.0,
             clamp_negative_pressure: true,
+            pressure_force: PressureForce::default(),
             max_speed: None,
         }
     }

@@ -246,6 +246,9 @@ pub(super) fn validate(s: &Scene) -> Check {
         if s.walls.friction > 0.0 {
             return Err("walls.friction: the thesis formulation's walls stop particles and have no friction law; remove walls.friction or use formulation = \"powder\"".into());
         }
+        if n.pressure_force != PressureForce::default() {
+            return Err("numerics.pressure_force: the thesis formulation's walls stop particles and push with no pressure; remove numerics.pressure_force or use formulation = \"powder\"".into());
+        }
     }
     range("numerics.smoothing_ratio", n.smoothing_ratio, 0.8, 4.0, false, "h/dx; 1.2-2.0 is usual")?;
     range("numerics.cfl", n.cfl, 0.0, 1.0, true, "0.25 is safe for weakly compressible SPH")?;

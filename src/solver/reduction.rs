@@ -51,6 +51,10 @@ pub struct Reduction {
     pub mass: f64,
     pub kinetic: f64,
     pub potential: f64,
+    /// Elastic energy the pressure force exchanges with the motion (see
+    /// [`Tait::internal_energy_at`](crate::model::Tait::internal_energy_at)), over the
+    /// gradient's lattice factor, by which the pressure force is divided.
+    pub internal: f64,
     pub compression_sum: f64,
     pub compression_max: f64,
     pub speed_max: f64,
@@ -110,6 +114,8 @@ impl Reduction {
             density_error_mean: self.compression_sum / n_fluid as f64,
             kinetic_energy: self.kinetic,
             potential_energy: self.potential,
+            internal_energy: self.internal,
+            total_energy: self.kinetic + self.potential + self.internal,
             max_speed: self.speed_max,
             // A particle stands for a cube of side dx: the front is the cube's far face.
             front_position: self.front_max + 0.5 * params.dx,

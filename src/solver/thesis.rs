@@ -270,6 +270,8 @@ impl ThesisSolver {
             rho: &self.rho,
             volume: &self.volume,
             phi: &self.phi,
+            wall_rho: &[],
+            wall_phi: &[],
         };
         reduce(&self.params, &view, &self.ids, &self.ids)
     }

@@ -62,6 +62,7 @@ pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Param
         c0,
         gamma: num.eos_exponent,
         clamp_negative_pressure: num.clamp_negative_pressure,
+        pressure_force: num.pressure_force,
         gravity: g,
         gravity_ramp: scene.gravity.ramp_time,
         cfl: num.cfl,

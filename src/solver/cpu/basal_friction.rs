@@ -41,7 +41,6 @@ pub fn basal_friction(
         return;
     }
     let search = Search::new(params);
-    let v0 = params.volume0;
     acc.par_chunks_mut(CHUNK).zip(&lists.chunks).enumerate().for_each(|(c, (acc, list))| {
         for (k, ai) in acc.iter_mut().enumerate() {
             let wl = &list.wall;
@@ -60,7 +59,7 @@ pub fn basal_friction(
                 }
                 let d = search.separation(xi, wall.pos[w]);
                 let e = d.map(|x| x / r);
-                push += DVec3::from(pressure_pair(params, wl.dw[n], e, (vi, rho_i, p_i), (v0, wall.rho[w], wall.p[w])));
+                push += DVec3::from(pressure_pair(params, wl.dw[n], e, (vi, rho_i, p_i), (wall.volume[w], wall.rho[w], wall.p[w])));
                 normal -= wl.dw[n] * DVec3::from(e);
             }
             let len = normal.length();

@@ -1,8 +1,12 @@
 //! Accelerations of fluid particles (`shaders/forces.wgsl`):
 //!
-//! - pressure, interface-robust form (Hu & Adams 2006; Adami et al. 2012):
-//!   m_i a_i = -sum_j (V_i^2 + V_j^2) p~_ij dW/dr e_ij / f_G, p~_ij = (rho_j p_i + rho_i p_j)/(rho_i + rho_j),
-//!   f_G the rest-lattice factor that makes the gradient exact for linear fields;
+//! - pressure (`numerics.pressure_force`), f_G the rest-lattice factor that makes the
+//!   gradient exact for linear fields:
+//!   - adami, interface-robust form (Hu & Adams 2006; Adami et al. 2012):
+//!     m_i a_i = -sum_j (V_i^2 + V_j^2) p~_ij dW/dr e_ij / f_G, p~_ij = (rho_j p_i + rho_i p_j)/(rho_i + rho_j);
+//!   - conservative, the variational form m_i a_i = -sum_j (p_i V_i^2 + p_j V_j^2) dW/dr e_ij / f_G:
+//!     with V = 1/sigma, minus the gradient of sum_i m_i int p/rho^2 drho, so the pressure
+//!     force does exactly the work the elastic energy gives up;
 //! - laminar viscosity, Morris et al. (1997) first-derivative form:
 //!   m_i a_i = sum_j V_i V_j (mu_i + mu_j) (x_ij . grad W)/(r^2 + 0.01 h^2) v_ij / f_L,
 //!   f_L the rest-lattice factor that makes the operator exact for quadratic fields, mu the
@@ -10,12 +14,13 @@
 //! - optional artificial viscosity (Monaghan 1992), alpha c0 h, on approaching pairs;
 //! - gravity.
 //!
-//! Walls take part with their Adami pressure; in the viscous terms with their ghost
-//! velocity (no-slip) or not at all (free-slip).
+//! Walls take part with their pressure and volume (`wall_pressure`: Adami's extrapolated
+//! pressure with the rest volume, or their own summation density's); in the viscous terms
+//! with their ghost velocity (no-slip) or not at all (free-slip).
 
 use super::neighbors::{CHUNK, NeighborLists, Search};
 use crate::model::Params;
-use crate::model::Slip;
+use crate::model::{PressureForce, Slip};
 use rayon::prelude::*;
 
 /// Fluid state the force pass reads (sorted order).
@@ -36,14 +41,21 @@ pub struct WallView<'a> {
     pub vel: &'a [[f64; 3]],
     pub rho: &'a [f64],
     pub p: &'a [f64],
+    /// V_w: the rest volume for extrapolated walls, 1/sigma_w for summation walls.
+    pub volume: &'a [f64],
 }
 
 /// The pressure term of one pair's contribution to m_i a_i, with e the unit vector from j
 /// to i and the sides' (volume, density, pressure).
 #[inline]
 pub(super) fn pressure_pair(params: &Params, dw: f64, e: [f64; 3], (vi, rho_i, p_i): (f64, f64, f64), (vj, rho_j, p_j): (f64, f64, f64)) -> [f64; 3] {
-    let p_ij = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
-    let fp = -(vi * vi + vj * vj) * p_ij * dw / params.gradient_factor;
+    let fp = match params.pressure_force {
+        PressureForce::Conservative => -(vi * vi * p_i + vj * vj * p_j) * dw / params.gradient_factor,
+        PressureForce::Adami => {
+            let p_ij = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
+            -(vi * vi + vj * vj) * p_ij * dw / params.gradient_factor
+        }
+    };
     e.map(|c| fp * c)
 }
 
@@ -93,7 +105,6 @@ fn pair_force(
 /// in the same order.
 pub fn forces(params: &Params, fluid: &FluidView, wall: &WallView, lists: &NeighborLists, acc: &mut [[f64; 3]]) {
     let search = Search::new(params);
-    let v0 = params.volume0;
     let wall_viscous = params.slip == Slip::NoSlip;
     acc.par_chunks_mut(CHUNK).zip(&lists.chunks).enumerate().for_each(|(c, (acc, list))| {
         for (k, ai) in acc.iter_mut().enumerate() {
@@ -116,7 +127,7 @@ pub fn forces(params: &Params, fluid: &FluidView, wall: &WallView, lists: &Neigh
             for n in wl.range(k) {
                 let w = wl.j[n] as usize;
                 let d = search.separation(xi, wall.pos[w]);
-                let other = (v0, wall.rho[w], wall.p[w], wall.vel[w], mu_i);
+                let other = (wall.volume[w], wall.rho[w], wall.p[w], wall.vel[w], mu_i);
                 let fiw = pair_force(params, wl.dw[n], d, wl.r[n], me, other, wall_viscous);
                 for a in 0..3 {
                     f[a] += fiw[a];

@@ -100,6 +100,10 @@ pub struct CpuSolver {
     wall_rho: Vec<f64>,
     wall_vel: Vec<[f64; 3]>,
     wall_phi: Vec<f64>,
+    /// Summation walls: the fixed wall-wall part of each wall's number density, and the wall
+    /// volumes (the rest volume for extrapolated walls).
+    wall_self: Vec<f64>,
+    wall_volume: Vec<f64>,
     /// Per-pass timing, when profiling.
     clock: PassClock,
     profiling: bool,
@@ -129,6 +133,10 @@ impl CpuSolver {
         let n = res.fluid_pos.len();
         let nw = wall_pos.len();
         let wall_near = neighbors::Search::new(&params).occupied_around(&wall_cells);
+        let wall_self = match params.pressure_force {
+            crate::model::PressureForce::Conservative => wall_pressure::wall_self_sum(&params, &wall_pos),
+            crate::model::PressureForce::Adami => vec![0.0; nw],
+        };
         let mut s = CpuSolver {
             params,
             t: 0.0,
@@ -161,6 +169,8 @@ impl CpuSolver {
             wall_rho: vec![0.0; nw],
             wall_vel: vec![[0.0; 3]; nw],
             wall_phi: vec![1.0; nw],
+            wall_self,
+            wall_volume: vec![0.0; nw],
             clock: PassClock::default(),
             profiling: false,
         };
@@ -265,11 +275,18 @@ impl CpuSolver {
             &mut self.wall_rho,
             &mut self.wall_vel,
             &mut self.wall_phi,
+            (&self.wall_self, &mut self.wall_volume),
         );
         self.clock.mark("wall_pressure");
         let fluid =
             FluidView { pos: &self.pos, vel: &self.vel, volume: &self.volume, rho: &self.rho, p: &self.p, phi: &self.phi };
-        let wall = WallView { pos: &self.wall_pos, vel: &self.wall_vel, rho: &self.wall_rho, p: &self.wall_p };
+        let wall = WallView {
+            pos: &self.wall_pos,
+            vel: &self.wall_vel,
+            rho: &self.wall_rho,
+            p: &self.wall_p,
+            volume: &self.wall_volume,
+        };
         forces::forces(prm, &fluid, &wall, &self.lists, &mut self.acc);
         self.clock.mark("forces");
         // The mixture's passes, each only when the scene asks for its term.
@@ -327,6 +344,7 @@ impl CpuSolver {
     }
 
     fn reduce_state(&self) -> Reduction {
+        let summation = self.params.pressure_force == crate::model::PressureForce::Conservative;
         let fluid = reduce::ReduceView {
             pos: &self.pos,
             vel: &self.vel,
@@ -334,6 +352,8 @@ impl CpuSolver {
             rho: &self.rho,
             volume: &self.volume,
             phi: &self.phi,
+            wall_rho: if summation { &self.wall_rho } else { &[] },
+            wall_phi: if summation { &self.wall_phi } else { &[] },
         };
         reduce::reduce(&self.params, &fluid, &self.id, &self.order)
     }

@@ -12,6 +12,9 @@ pub struct ReduceView<'a> {
     pub rho: &'a [f64],
     pub volume: &'a [f64],
     pub phi: &'a [f64],
+    /// Summation walls' density and phi (empty otherwise): their elastic energy counts.
+    pub wall_rho: &'a [f64],
+    pub wall_phi: &'a [f64],
 }
 
 /// `order[k]` = sorted index of the particle with id k, so sums run in id order.
@@ -21,6 +24,7 @@ pub fn reduce(params: &Params, fl: &ReduceView, ids: &[u32], order: &[u32]) -> R
     let f = params.front_dir;
     let up = params.up;
     let thickness = params.wall_layers as f64 * params.dx;
+    let tait = params.tait();
     let (core_phi, cloud_phi) = params.mixture.as_ref().map_or((0.0, 0.0), |m| (m.core_phi, m.cloud_phi));
     for &k in order {
         let i = k as usize;
@@ -34,6 +38,7 @@ pub fn reduce(params: &Params, fl: &ReduceView, ids: &[u32], order: &[u32]) -> R
         r.mass += m;
         r.kinetic += 0.5 * m * v2;
         r.potential -= m * (g[0] * x[0] + g[1] * x[1] + g[2] * x[2]);
+        r.internal += tait.internal_energy_at(m, fl.rho[i], params.rest_density(phi)) / params.gradient_factor;
         r.compression_sum += compression;
         r.compression_max = r.compression_max.max(compression);
         r.speed_max = r.speed_max.max(speed);
@@ -73,6 +78,11 @@ pub fn reduce(params: &Params, fl: &ReduceView, ids: &[u32], order: &[u32]) -> R
         {
             r.bad = Some((ids[i], c));
         }
+    }
+    // Summation walls store elastic energy as the fluid does (in wall order, fixed).
+    for (&rho, &phi) in fl.wall_rho.iter().zip(fl.wall_phi) {
+        let m = params.particle_mass(phi);
+        r.internal += tait.internal_energy_at(m, rho, params.rest_density(phi)) / params.gradient_factor;
     }
     r
 }

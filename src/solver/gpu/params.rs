@@ -62,7 +62,8 @@ pub struct GpuParams {
     pub mix_coef: f32,
     pub max_speed_scales: u32,
     pub friction: f32,
-    pub _pad1: u32,
+    /// 1: `PressureForce::Conservative` (variational pairs, summation walls), 0: `Adami`.
+    pub conservative: u32,
     pub _pad2: u32,
 }
 
@@ -141,7 +142,7 @@ impl GpuParams {
             mix_coef: mf(&|m| 2.0 * m.kappa / (p.volume0 * f_l)),
             max_speed_scales: p.max_speed_scales as u32,
             friction: p.friction as f32,
-            _pad1: 0,
+            conservative: (p.pressure_force == crate::model::PressureForce::Conservative) as u32,
             _pad2: 0,
         }
     }
@@ -188,7 +189,7 @@ pub struct GpuPartial {
     pub phi_max: f32,
     pub bad_id: u32,
     pub bad_code: u32,
-    pub _pad0: u32,
+    pub internal: f32,
     pub _pad1: u32,
 }
 

@@ -133,7 +133,18 @@ impl GpuSolver {
         // Walls never move: sort them by cell once, here, with the CPU reference's code.
         let wall_keys: Vec<u32> = res.wall_pos.iter().map(|&x| params.grid.key(x)).collect();
         let wall_id = sort_permutation(&wall_keys);
-        let wall_pos_host: Vec<[f32; 4]> = wall_id.iter().map(|&k| v4(res.wall_pos[k as usize])).collect();
+        // A summation wall's fixed wall-wall density sum rides in w (wall_pressure.wgsl).
+        let wall_self = match params.pressure_force {
+            crate::model::PressureForce::Conservative => crate::solver::cpu::wall_pressure::wall_self_sum(&params, &res.wall_pos),
+            crate::model::PressureForce::Adami => vec![0.0; res.wall_pos.len()],
+        };
+        let wall_pos_host: Vec<[f32; 4]> = wall_id
+            .iter()
+            .map(|&k| {
+                let [x, y, z, _] = v4(res.wall_pos[k as usize]);
+                [x, y, z, wall_self[k as usize] as f32]
+            })
+            .collect();
         let sorted_wall_keys: Vec<u32> = wall_id.iter().map(|&k| wall_keys[k as usize]).collect();
         let mut table = CellTable::default();
         cell_ranges(&sorted_wall_keys, n_cells as usize, &mut table);
@@ -256,7 +267,7 @@ impl GpuSolver {
         let reduce_partials = make(
             "reduce_partials",
             "main",
-            &[(0, u), (1, &pos), (2, &vel), (3, &acc), (4, &dens), (5, &ids), (6, &partials)],
+            &[(0, u), (1, &pos), (2, &vel), (3, &acc), (4, &dens), (5, &ids), (6, &partials), (7, &wall_state)],
             n,
             RG,
         )?;
@@ -563,6 +574,7 @@ impl Backend for GpuSolver {
             mass: r.mass as f64,
             kinetic: r.kinetic as f64,
             potential: r.potential as f64,
+            internal: r.internal as f64,
             compression_sum: r.compression_sum as f64,
             compression_max: r.compression_max as f64,
             speed_max: r.speed_max as f64,
