@@ -369,7 +369,7 @@ fn check_passes_on_the_log_it_was_made_from() {
     );
     assert_eq!(o.status.code(), Some(0));
     assert!(
-        out(&o).contains("result    pass: all 7 curves inside their band"),
+        out(&o).contains("result    pass: all 9 curves inside their band"),
         "{}",
         out(&o)
     );
