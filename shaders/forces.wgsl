@@ -1,6 +1,6 @@
 // Fluid accelerations (mirrors src/solver/cpu/forces.rs): interface-robust pressure force
 // (Hu & Adams 2006), Morris laminar viscosity, optional Monaghan artificial viscosity,
-// gravity. Walls take part with their pressure and volume (wall_pressure.wgsl) and, for
+// gravity, optional Riemann dissipation. Walls take part with their pressure and volume (wall_pressure.wgsl) and, for
 // no-slip, ghost velocity.
 
 #import common
@@ -25,6 +25,19 @@ struct Side {
     p: f32,
     u: vec3<f32>, // velocity
     mu: f32,    // dynamic viscosity / laplacian lattice factor
+    c: f32,     // sound speed
+}
+
+// The Riemann dissipation of one pair as a force on a (mirrors riemann_pair): v the
+// velocity difference a - b, e the unit vector from b to a.
+fn riemann_pair(dw: f32, e: vec3<f32>, v: vec3<f32>, a: Side, b: Side) -> vec3<f32> {
+    let u = -dot(v, e);
+    if (u <= 0.0) { return vec3<f32>(0.0); }
+    let za = a.rho * a.c;
+    let zb = b.rho * b.c;
+    let beta = min(3.0 * u / (0.5 * (a.c + b.c)), 1.0);
+    let pd = za * zb / (za + zb) * beta * u;
+    return -(a.v * a.v + b.v * b.v) * pd * dw * e;
 }
 
 // Contribution of one pair to m_i a_i (mirrors pair_force).
@@ -53,7 +66,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let xi = pos[i].xyz;
     let di = dens[i];
     let vi = vel[i];
-    let me = Side(1.0 / di.x, di.y, di.z, vi.xyz, particle_mu(vi.w));
+    let me = Side(1.0 / di.x, di.y, di.z, vi.xyz, particle_mu(vi.w), sound_speed(vi.w));
     let wall_viscous = P.no_slip != 0u;
     let ci = cell_coord(xi);
     var f = vec3<f32>(0.0);
@@ -67,7 +80,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let r = sqrt(r2);
                 let dj = dens[j];
                 let vj = vel[j];
-                f += pair_force(kernel_dw(r), d, r, me, Side(1.0 / dj.x, dj.y, dj.z, vj.xyz, particle_mu(vj.w)), true);
+                let dw = kernel_dw(r);
+                let other = Side(1.0 / dj.x, dj.y, dj.z, vj.xyz, particle_mu(vj.w), sound_speed(vj.w));
+                f += pair_force(dw, d, r, me, other, true);
+                if (P.riemann != 0u && r > 0.0) {
+                    f += riemann_pair(dw, d / r, me.u - other.u, me, other);
+                }
             }
         }
         let walls = wall_range(c);
@@ -77,7 +95,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             if (r2 < P.support2) {
                 let r = sqrt(r2);
                 let s = wall[w];
-                f += pair_force(kernel_dw(r), d, r, me, Side(s.rho.z, s.rho.x, s.vel_p.w, s.vel_p.xyz, me.mu), wall_viscous);
+                let dw = kernel_dw(r);
+                let other = Side(s.rho.z, s.rho.x, s.vel_p.w, s.vel_p.xyz, me.mu, me.c);
+                f += pair_force(dw, d, r, me, other, wall_viscous);
+                // The wall stands still (its ghost velocity is for the viscous term only).
+                if (P.riemann != 0u && r > 0.0) {
+                    f += riemann_pair(dw, d / r, me.u, me, other);
+                }
             }
         }
     }

@@ -59,7 +59,7 @@ struct Params {
     max_speed_scales: u32, // the speed limit scales with the particle's sound speed
     friction: f32,    // Coulomb coefficient of the bed (basal_friction.wgsl)
     conservative: u32, // 1: variational pair pressure, summation walls (numerics.pressure_force)
-    _pad2: u32,
+    riemann: u32,     // 1: Riemann dissipation on approaching pairs (forces.wgsl)
 }
 
 // Wall particle state written by wall_pressure.wgsl: ghost velocity and pressure in
@@ -157,6 +157,12 @@ fn speed_limit(phi: f32) -> f32 {
 }
 
 // Dynamic viscosity over the Laplacian's lattice factor.
+// Sound speed of a particle with snow fraction phi under the common stiffness
+// (Params::sound_speed).
+fn sound_speed(phi: f32) -> f32 {
+    return P.c0 * sqrt(P.rho0 / rest_density(phi));
+}
+
 fn particle_mu(phi: f32) -> f32 {
     if (P.two_phase == 0u) { return P.mu; }
     return phi * P.mu_plus + (1.0 - phi) * P.mu_minus;

@@ -42,6 +42,23 @@ impl PressureForce {
     }
 }
 
+/// The numerical dissipation a scene asks for (`numerics.dissipation`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum Dissipation {
+    /// None beyond the physical viscosity.
+    None,
+    /// Monaghan's (1992) artificial viscosity, `numerics.artificial_viscosity` = alpha: a
+    /// viscosity alpha c0 h / 8 (2-D) on approaching pairs, set by the artificial sound
+    /// speed, so it also damps slow flows (a gravity current at a Reynolds number of ~40).
+    ArtificialViscosity,
+    /// The low-dissipation Riemann solver's dissipative pressure (Zhang, Hu & Adams 2017):
+    /// on approaching pairs, Z_i Z_j/(Z_i + Z_j) beta du with du the approach speed along the
+    /// pair, Z = rho c the acoustic impedances, and beta = min(3 du / c, 1) the pair's Mach
+    /// number limiter: a shock-capturing term that fades as du^2 in slow flows.
+    Riemann,
+}
+
 /// SPH smoothing kernel.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]

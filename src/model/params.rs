@@ -85,6 +85,9 @@ pub struct Params {
     pub floor: f64,
     /// Artificial viscosity alpha.
     pub alpha: f64,
+    /// The Mach-limited Riemann dissipation (`numerics.dissipation = "riemann"`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub riemann: bool,
     /// Artificial sound speed [m/s].
     pub c0: f64,
     pub gamma: f64,
@@ -165,6 +168,12 @@ impl Params {
             dt = dt.min(0.125 * self.h * self.h / kappa);
         }
         dt
+    }
+
+    /// Sound speed of a particle with snow fraction phi: c0 sqrt(rho0 / rest density), the
+    /// common stiffness's (c0 for a single phase) [m/s].
+    pub fn sound_speed(&self, phi: f64) -> f64 {
+        self.c0 * (self.rho0 / self.rest_density(phi)).sqrt()
     }
 
     /// The divergence limit on the speed of a particle with snow fraction phi [m/s].

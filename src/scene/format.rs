@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::model::is_zero;
-pub use crate::model::choices::{Formulation, KernelKind, Slip, PressureForce};
+pub use crate::model::choices::{Dissipation, Formulation, KernelKind, PressureForce, Slip};
 pub use crate::model::mixture::Mixture;
 
 /// A complete scene. See `examples/*.toml` and the README's scene reference.
@@ -423,6 +423,11 @@ pub struct Numerics {
     /// Monaghan artificial viscosity coefficient alpha (0 = laminar viscosity only).
     #[serde(default)]
     pub artificial_viscosity: f64,
+    /// `"none"`, `"artificial-viscosity"` (Monaghan's, with `artificial_viscosity` = alpha)
+    /// or `"riemann"` (the Mach-limited Riemann dissipation). Default: artificial viscosity
+    /// when `artificial_viscosity` > 0, else none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dissipation: Option<Dissipation>,
     /// Clamp negative pressure to zero. Summation density is deficient at a free surface;
     /// the resulting tension is an artefact, not physics.
     #[serde(default = "default_true")]
@@ -467,6 +472,7 @@ impl Default for Numerics {
             sound_speed_factor: default_sound_speed_factor(),
             eos_exponent: default_gamma(),
             artificial_viscosity: 0.0,
+            dissipation: None,
             clamp_negative_pressure: true,
             pressure_force: PressureForce::default(),
             max_speed: None,

@@ -258,6 +258,19 @@ pub(super) fn validate(s: &Scene) -> Check {
     range("numerics.sound_speed_factor", n.sound_speed_factor, 1.0, 1.0e3, false, "10 keeps compression near 1 %")?;
     range("numerics.eos_exponent", n.eos_exponent, 1.0, 10.0, false, "Tait exponent; 7 for water")?;
     range("numerics.artificial_viscosity", n.artificial_viscosity, 0.0, 10.0, false, "Monaghan alpha; 0.01-0.1 is usual")?;
+    match n.dissipation {
+        Some(Dissipation::ArtificialViscosity) if n.artificial_viscosity <= 0.0 => {
+            return Err("numerics.dissipation = \"artificial-viscosity\" needs numerics.artificial_viscosity > 0 (Monaghan alpha; 0.01-0.1 is usual)".into());
+        }
+        Some(d @ (Dissipation::None | Dissipation::Riemann)) if n.artificial_viscosity > 0.0 => {
+            let name = if d == Dissipation::None { "none" } else { "riemann" };
+            return Err(format!("numerics.dissipation = \"{name}\" with numerics.artificial_viscosity = {}: pick one; remove artificial_viscosity or set dissipation = \"artificial-viscosity\"", n.artificial_viscosity));
+        }
+        Some(Dissipation::Riemann) if n.formulation == Formulation::Thesis => {
+            return Err("numerics.dissipation: the thesis formulation has no Riemann dissipation; remove it or use formulation = \"powder\"".into());
+        }
+        _ => {}
+    }
     if let Some(v) = n.max_speed {
         range("numerics.max_speed", v, 0.0, 1.0e6, true, "divergence limit in m/s")?;
     }

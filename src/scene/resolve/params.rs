@@ -59,6 +59,7 @@ pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Param
         up,
         floor,
         alpha: num.artificial_viscosity,
+        riemann: num.dissipation == Some(crate::model::Dissipation::Riemann),
         c0,
         gamma: num.eos_exponent,
         clamp_negative_pressure: num.clamp_negative_pressure,

@@ -12,6 +12,8 @@
 //!   f_L the rest-lattice factor that makes the operator exact for quadratic fields, mu the
 //!   particle's own (mixture) viscosity; a wall takes the viscosity of the fluid particle;
 //! - optional artificial viscosity (Monaghan 1992), alpha c0 h, on approaching pairs;
+//! - optional Riemann dissipation (Zhang, Hu & Adams 2017), [`riemann_pair`], on
+//!   approaching pairs, walls included (at their own zero velocity, whatever the slip);
 //! - gravity.
 //!
 //! Walls take part with their pressure and volume (`wall_pressure`: Adami's extrapolated
@@ -57,6 +59,27 @@ pub(super) fn pressure_pair(params: &Params, dw: f64, e: [f64; 3], (vi, rho_i, p
         }
     };
     e.map(|c| fp * c)
+}
+
+/// The low-dissipation Riemann solver's dissipative pressure for one pair, as a force on i
+/// (`shaders/forces.wgsl`, `riemann_pair`): with u the approach speed along the pair
+/// (v_j - v_i) . e, e the unit vector from j to i, Z = rho c each side's acoustic impedance
+/// and c the particles' sound speeds, p_d = Z_i Z_j / (Z_i + Z_j) min(3 u / c_ij, 1) u for
+/// u > 0 (Zhang, Hu & Adams 2017, their beta limiter; c_ij the mean sound speed), 0 for
+/// separating pairs, acting as a pressure: m_i a_i = -(V_i^2 + V_j^2) p_d dW/dr e. It only
+/// resists approach, so it removes kinetic energy and never adds any; it is of order
+/// rho u^2 at low pair Mach numbers, so slow shear keeps its Reynolds number.
+#[inline]
+pub(super) fn riemann_pair(dw: f64, e: [f64; 3], v_ij: [f64; 3], (vi, rho_i, c_i): (f64, f64, f64), (vj, rho_j, c_j): (f64, f64, f64)) -> [f64; 3] {
+    let u = -(v_ij[0] * e[0] + v_ij[1] * e[1] + v_ij[2] * e[2]);
+    if u <= 0.0 {
+        return [0.0; 3];
+    }
+    let (zi, zj) = (rho_i * c_i, rho_j * c_j);
+    let beta = (3.0 * u / (0.5 * (c_i + c_j))).min(1.0);
+    let pd = zi * zj / (zi + zj) * beta * u;
+    let f = -(vi * vi + vj * vj) * pd * dw;
+    e.map(|c| f * c)
 }
 
 /// Contribution of one pair to m_i a_i (without gravity).
@@ -115,11 +138,19 @@ pub fn forces(params: &Params, fluid: &FluidView, wall: &WallView, lists: &Neigh
             let me = (fluid.volume[i], fluid.rho[i], fluid.p[i], fluid.vel[i], mu_i);
             let mut f = [0.0; 3];
             let (fl, wl) = (&list.fluid, &list.wall);
+            let c_i = params.sound_speed(fluid.phi[i]);
             for n in fl.range(k) {
                 let j = fl.j[n] as usize;
                 let d = search.separation(xi, fluid.pos[j]);
                 let other = (fluid.volume[j], fluid.rho[j], fluid.p[j], fluid.vel[j], mu(j));
-                let fij = pair_force(params, fl.dw[n], d, fl.r[n], me, other, true);
+                let mut fij = pair_force(params, fl.dw[n], d, fl.r[n], me, other, true);
+                if params.riemann && fl.r[n] > 0.0 {
+                    let e = d.map(|c| c / fl.r[n]);
+                    let v_ij = [0, 1, 2].map(|a| fluid.vel[i][a] - fluid.vel[j][a]);
+                    let c_j = params.sound_speed(fluid.phi[j]);
+                    let fr = riemann_pair(fl.dw[n], e, v_ij, (me.0, me.1, c_i), (other.0, other.1, c_j));
+                    fij = [0, 1, 2].map(|a| fij[a] + fr[a]);
+                }
                 for a in 0..3 {
                     f[a] += fij[a];
                 }
@@ -128,7 +159,13 @@ pub fn forces(params: &Params, fluid: &FluidView, wall: &WallView, lists: &Neigh
                 let w = wl.j[n] as usize;
                 let d = search.separation(xi, wall.pos[w]);
                 let other = (wall.volume[w], wall.rho[w], wall.p[w], wall.vel[w], mu_i);
-                let fiw = pair_force(params, wl.dw[n], d, wl.r[n], me, other, wall_viscous);
+                let mut fiw = pair_force(params, wl.dw[n], d, wl.r[n], me, other, wall_viscous);
+                if params.riemann && wl.r[n] > 0.0 {
+                    // The wall stands still; it takes the fluid particle's sound speed.
+                    let e = d.map(|c| c / wl.r[n]);
+                    let fr = riemann_pair(wl.dw[n], e, fluid.vel[i], (me.0, me.1, c_i), (other.0, other.1, c_i));
+                    fiw = [0, 1, 2].map(|a| fiw[a] + fr[a]);
+                }
                 for a in 0..3 {
                     f[a] += fiw[a];
                 }

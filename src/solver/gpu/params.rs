@@ -64,7 +64,8 @@ pub struct GpuParams {
     pub friction: f32,
     /// 1: `PressureForce::Conservative` (variational pairs, summation walls), 0: `Adami`.
     pub conservative: u32,
-    pub _pad2: u32,
+    /// 1: the Riemann dissipation (`numerics.dissipation = "riemann"`).
+    pub riemann: u32,
 }
 
 fn v4(a: [f64; 3]) -> [f32; 4] {
@@ -143,7 +144,7 @@ impl GpuParams {
             max_speed_scales: p.max_speed_scales as u32,
             friction: p.friction as f32,
             conservative: (p.pressure_force == crate::model::PressureForce::Conservative) as u32,
-            _pad2: 0,
+            riemann: p.riemann as u32,
         }
     }
 }
