@@ -41,7 +41,7 @@ fn main(
         me.mass = m;
         me.kinetic = 0.5 * m * v2;
         me.potential = -m * dot(P.gravity.xyz, x);
-        me.internal = tait_energy(m, rho, rest_density(phi)) * P.pressure_scale;
+        me.internal = tait_energy(m, rho, rest_density(phi), P.clamp_negative != 0u) * P.pressure_scale;
         me.compression_sum = compression;
         me.compression_max = compression;
         me.speed_max = speed;
@@ -86,7 +86,7 @@ fn main(
         let stride = ((P.n_fluid + RG - 1u) / RG) * RG;
         for (var k = i; k < P.n_wall; k += stride) {
             let s = wall[k].rho;
-            me.internal += tait_energy(particle_mass(s.y), s.x, rest_density(s.y)) * P.pressure_scale;
+            me.internal += tait_energy(particle_mass(s.y), s.x, rest_density(s.y), true) * P.pressure_scale;
         }
     }
     sh[t] = me;

@@ -53,7 +53,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             ghost = -sv / sw;
         }
         let rho = particle_mass(phi) * sigma;
-        wall[w].vel_p = vec4<f32>(ghost, tait_pressure_at(rho, rest_density(phi)));
+        // Never below 0: a wall does not hold the fluid (its outer layers, short of
+        // neighbours, would otherwise pull).
+        wall[w].vel_p = vec4<f32>(ghost, max(tait_pressure_at(rho, rest_density(phi)), 0.0));
         wall[w].rho = vec4<f32>(rho, phi, 1.0 / sigma, 0.0);
         return;
     }

@@ -243,3 +243,17 @@ fn contradictory_dissipation_and_pressure_keys_are_refused() {
     assert_eq!(ex.numerics.pressure_force, powder::scene::PressureForce::Adami);
     assert_eq!(ex.numerics.dissipation, None);
 }
+
+/// Summation walls never pull: their outermost layer, short of neighbours, has less than
+/// the rest number density, and with the scene's clamp off its pressure would be a tension
+/// on the fluid and its energy a constant offset (0.031 J/m of the 2-D lock exchange's
+/// budget, measured before wall pressure was clamped). With `clamp_negative_pressure =
+/// false` the rest lattice must still start with no elastic energy, walls included.
+#[test]
+fn summation_walls_hold_no_tension_without_the_clamp() {
+    let text = box_scene("conservative", "none", 0.05).replace("sound_speed = 2.0", "sound_speed = 2.0\nclamp_negative_pressure = false");
+    let d = curve(Which::Cpu, &text, "unclamped");
+    assert!(d[0].internal_energy.abs() < 1e-9 * d[0].total_energy, "elastic energy at rest: {:?}", d[0]);
+    let worst = d.iter().map(|s| (s.total_energy - d[0].total_energy).abs()).fold(0.0, f64::max) / d[0].total_energy;
+    assert!(worst < 0.01, "total energy moved by {:.2} %", 100.0 * worst);
+}

@@ -116,9 +116,10 @@ fn tait_pressure_at(rho: f32, rest: f32) -> f32 {
 // Elastic energy m * integral of p/rho^2 drho from rest to rho (Tait::internal_energy_at).
 // With x = rho/rest - 1 the bracket (s^(g-1) - 1)/(g - 1) + 1/s - 1 cancels to O(x^2) in f32,
 // so small compressions use its Taylor series to x^4 (relative error below x^3).
-fn tait_energy(m: f32, rho: f32, rest: f32) -> f32 {
+// `clamp`: the law is clamped at p = 0 (the scene's clamp for fluid, always for walls).
+fn tait_energy(m: f32, rho: f32, rest: f32, clamp: bool) -> f32 {
     let x = rho / rest - 1.0;
-    if (P.clamp_negative != 0u && x <= 0.0) { return 0.0; }
+    if (clamp && x <= 0.0) { return 0.0; }
     let g1 = P.gamma - 1.0;
     var e: f32;
     if (abs(x) < 0.02) {

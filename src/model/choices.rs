@@ -30,8 +30,8 @@ pub enum PressureForce {
     Adami,
     /// The variational pair form -(p_i V_i^2 + p_j V_j^2) grad W, and walls that carry a
     /// number density (summed over fluid and wall neighbours as the fluid's is) and the
-    /// fluid's Tait pressure and volume at it. The force is then minus the gradient of the
-    /// elastic energy of fluid and walls together, so an inviscid run keeps its total energy
+    /// fluid's Tait pressure (never below 0: walls do not hold the fluid) and volume at it.
+    /// The force is then minus the gradient of the elastic energy of fluid and walls together, so an inviscid run keeps its total energy
     /// (to 1e-3 over 3 s in `tests/energy.rs`).
     Conservative,
 }

@@ -52,7 +52,7 @@ pub struct Reduction {
     pub kinetic: f64,
     pub potential: f64,
     /// Elastic energy the pressure force exchanges with the motion (see
-    /// [`Tait::internal_energy_at`](crate::model::Tait::internal_energy_at)), over the
+    /// [`Tait::internal_energy_at`](crate::model::eos::Tait::internal_energy_at)), over the
     /// gradient's lattice factor, by which the pressure force is divided.
     pub internal: f64,
     pub compression_sum: f64,

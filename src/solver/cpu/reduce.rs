@@ -79,10 +79,12 @@ pub fn reduce(params: &Params, fl: &ReduceView, ids: &[u32], order: &[u32]) -> R
             r.bad = Some((ids[i], c));
         }
     }
-    // Summation walls store elastic energy as the fluid does (in wall order, fixed).
+    // Summation walls store elastic energy as the fluid does (in wall order, fixed), under
+    // the clamped law their pressure follows.
+    let wall_law = crate::model::eos::Tait { clamp: true, ..tait };
     for (&rho, &phi) in fl.wall_rho.iter().zip(fl.wall_phi) {
         let m = params.particle_mass(phi);
-        r.internal += tait.internal_energy_at(m, rho, params.rest_density(phi)) / params.gradient_factor;
+        r.internal += wall_law.internal_energy_at(m, rho, params.rest_density(phi)) / params.gradient_factor;
     }
     r
 }

@@ -76,7 +76,9 @@ pub fn wall_pressure(
                 *fw = phi_w;
                 *volw = 1.0 / sigma;
                 *rw = params.particle_mass(phi_w) * sigma;
-                *pw = tait.pressure_at(*rw, params.rest_density(phi_w));
+                // Never below 0 whatever the scene's clamp: a wall does not hold the fluid
+                // (and its outer layers, short of neighbours, would otherwise pull).
+                *pw = tait.pressure_at(*rw, params.rest_density(phi_w)).max(0.0);
                 *vw = if sw > 0.0 { sv.map(|c| -c / sw) } else { [0.0; 3] };
                 continue;
             }
