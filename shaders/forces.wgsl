@@ -1,7 +1,7 @@
-// Fluid accelerations (mirrors src/solver/cpu/forces.rs): interface-robust pressure force
-// (Hu & Adams 2006), Morris laminar viscosity, optional Monaghan artificial viscosity,
-// gravity, optional Riemann dissipation. Walls take part with their pressure and volume (wall_pressure.wgsl) and, for
-// no-slip, ghost velocity.
+// Fluid accelerations (mirrors src/solver/cpu/forces.rs): the pressure force
+// (pressure_pair.wgsl: Hu & Adams 2006, or the variational form), Morris laminar viscosity,
+// optional Monaghan artificial viscosity or Riemann dissipation, gravity. Walls take part
+// with their pressure and volume (wall_pressure.wgsl) and, for no-slip, ghost velocity.
 
 #import common
 #import kernel

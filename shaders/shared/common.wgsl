@@ -157,13 +157,13 @@ fn speed_limit(phi: f32) -> f32 {
     return P.max_speed * sqrt(P.rho0 / rest_density(phi));
 }
 
-// Dynamic viscosity over the Laplacian's lattice factor.
 // Sound speed of a particle with snow fraction phi under the common stiffness
 // (Params::sound_speed).
 fn sound_speed(phi: f32) -> f32 {
     return P.c0 * sqrt(P.rho0 / rest_density(phi));
 }
 
+// Dynamic viscosity over the Laplacian's lattice factor.
 fn particle_mu(phi: f32) -> f32 {
     if (P.two_phase == 0u) { return P.mu; }
     return phi * P.mu_plus + (1.0 - phi) * P.mu_minus;
