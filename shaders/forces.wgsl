@@ -2,12 +2,14 @@
 // (pressure_pair.wgsl: Hu & Adams 2006, or the variational form), Morris laminar viscosity,
 // optional Monaghan artificial viscosity or Riemann dissipation, gravity. Walls take part
 // with their pressure and volume (wall_pressure.wgsl) and, for no-slip, ghost velocity.
+// With particle shifting, the shift's sums over the same pairs (shared/shifting.wgsl).
 
 #import common
 #import kernel
 #import pressure_pair
 #import fluid_cells
 #import wall_cells
+#import shifting
 
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
@@ -18,6 +20,9 @@
 @group(0) @binding(7) var<storage, read> wall_cells: array<u32>;
 @group(0) @binding(8) var<storage, read_write> acc: array<vec4<f32>>;
 @group(0) @binding(9) var<storage, read> clock: Clock;
+// With P.shifting: per particle the shift direction (2i) and velocity correction (2i + 1)
+// for the next drift (shared/shifting.wgsl); a single unused vector otherwise.
+@group(0) @binding(10) var<storage, read_write> shift_out: array<vec4<f32>>;
 
 struct Side {
     v: f32,     // volume
@@ -70,6 +75,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let wall_viscous = P.no_slip != 0u;
     let ci = cell_coord(xi);
     var f = vec3<f32>(0.0);
+    let shifting = P.shifting != 0u;
+    let completeness_i = di.y / rest_density(vi.w);
+    var sums = shift_sums(completeness_i);
     for (var o = first_neighbor_offset(); has_neighbor_offset(o); o = next_neighbor_offset(o)) {
         let c = neighbor_cell(ci, o);
         let fluid = fluid_range(c);
@@ -85,6 +93,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 f += pair_force(dw, d, r, me, other, true);
                 if (P.riemann != 0u && r > 0.0) {
                     f += riemann_pair(dw, d / r, me.u - other.u, me, other);
+                }
+                if (shifting && r > 0.0) {
+                    let cj = dj.y / rest_density(vj.w);
+                    shifting_pair(&sums, kernel_w(r) * P.inv_w_dx, other.v, dw, d / r, true, cj, vj.xyz - vi.xyz);
                 }
             }
         }
@@ -102,8 +114,16 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 if (P.riemann != 0u && r > 0.0) {
                     f += riemann_pair(dw, d / r, me.u, me, other);
                 }
+                if (shifting && r > 0.0) {
+                    shifting_pair(&sums, kernel_w(r) * P.inv_w_dx, other.v, dw, d / r, false, 0.0, vec3<f32>(0.0));
+                }
             }
         }
+    }
+    if (shifting) {
+        let sd = shifting_direction(sums, completeness_i);
+        shift_out[2u * i] = vec4<f32>(sd[0], 0.0);
+        shift_out[2u * i + 1u] = vec4<f32>(sd[1], 0.0);
     }
     // Forces act at the end of the step: batch start + time advanced so far.
     // (w: d phi/dt, written by fick_mixing.wgsl when the scene mixes.)

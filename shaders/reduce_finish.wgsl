@@ -66,6 +66,7 @@ fn finish_step(@builtin(local_invocation_index) t: u32) {
         }
     }
     c.dt = dt;
+    c.speed_max = r.speed_max;
     if (dt > 0.0) {
         c.remaining = c.remaining - dt;
         c.elapsed = c.elapsed + dt;

@@ -60,6 +60,10 @@ struct Params {
     friction: f32,    // Coulomb coefficient of the bed (basal_friction.wgsl)
     conservative: u32, // 1: variational pair pressure, summation walls (numerics.pressure_force)
     riemann: u32,     // 1: Riemann dissipation on approaching pairs (forces.wgsl)
+    shifting: u32,    // 1: delta-plus particle shifting (shared/shifting.wgsl)
+    inv_w_dx: f32,    // 1 / W(dx)
+    shift_scale: f32, // cfl (2h)^2 / c0: the shift's D per unit of the largest speed
+    shift_cap: f32,   // the largest shift of one step [m]
 }
 
 // Wall particle state written by wall_pressure.wgsl: ghost velocity and pressure in
@@ -83,7 +87,7 @@ struct Clock {
     fail_id: u32,
     fail_steps: u32,
     t0: f32,        // simulation time at the start of the batch
-    _pad0: u32,
+    speed_max: f32, // the step's largest fluid speed (reduce_finish; the particle shift)
     _pad1: u32,
     _pad2: u32,
 }

@@ -59,6 +59,26 @@ pub enum Dissipation {
     Riemann,
 }
 
+/// Particle regularisation (`numerics.shifting`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Shifting {
+    /// Particles move with the flow velocity only.
+    #[default]
+    None,
+    /// The delta-plus particle shifting of Sun et al. (2017): each drift also moves the
+    /// particle by dr = -D sum_j V_j (1 + R (W_ij/W(dx))^4) grad W_ij, D = cfl Ma (2h)^2,
+    /// R = 0.2, from crowded towards sparse regions, tangentially only near a free surface
+    /// and not at all for an isolated particle (`src/solver/cpu/shifting.rs`).
+    DeltaPlus,
+}
+
+impl Shifting {
+    pub fn is_default(&self) -> bool {
+        *self == Shifting::None
+    }
+}
+
 /// SPH smoothing kernel.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]

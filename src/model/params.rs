@@ -88,6 +88,9 @@ pub struct Params {
     /// The Mach-limited Riemann dissipation (`numerics.dissipation = "riemann"`).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub riemann: bool,
+    /// Delta-plus particle shifting (`numerics.shifting = "delta-plus"`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub shifting: bool,
     /// Artificial sound speed [m/s].
     pub c0: f64,
     pub gamma: f64,

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::model::is_zero;
-pub use crate::model::choices::{Dissipation, Formulation, KernelKind, PressureForce, Slip};
+pub use crate::model::choices::{Dissipation, Formulation, KernelKind, PressureForce, Shifting, Slip};
 pub use crate::model::mixture::Mixture;
 
 /// A complete scene. See `examples/*.toml` and the README's scene reference.
@@ -200,7 +200,8 @@ impl Default for Material {
 }
 
 
-/// An axis-aligned block of fluid [m], with an initial velocity [m/s].
+/// An axis-aligned block of fluid [m], with an initial velocity [m/s] (uniform, or a field:
+/// see [`super::velocity`]).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct FluidBlock {
@@ -208,8 +209,8 @@ pub struct FluidBlock {
     pub min: [f64; 3],
     #[serde(with = "xyz")]
     pub max: [f64; 3],
-    #[serde(default, with = "xyz")]
-    pub velocity: [f64; 3],
+    #[serde(default)]
+    pub velocity: super::velocity::Velocity,
     /// Snow volume fraction phi in [0, 1] of a mixture scene (default 1: pure snow). Only
     /// with a `[mixture]` section.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -437,6 +438,11 @@ pub struct Numerics {
     /// summation density: keeps the total energy). See README, "Energy budget".
     #[serde(default, skip_serializing_if = "PressureForce::is_default")]
     pub pressure_force: PressureForce,
+    /// Particle regularisation: `none` (the default) or `delta-plus` (Sun et al. 2017
+    /// particle shifting, which keeps the particles ordered where the flow would cluster or
+    /// tear them; tangential only near a free surface). See README, "Particle shifting".
+    #[serde(default, skip_serializing_if = "Shifting::is_default")]
+    pub shifting: Shifting,
     /// Speed [m/s] above which the run is declared diverged. Default: c0 (a flow faster
     /// than the artificial sound speed has left the weakly compressible regime); in a
     /// mixture each particle's own sound speed, c0 sqrt(rho0 / its rest density).
@@ -475,6 +481,7 @@ impl Default for Numerics {
             dissipation: None,
             clamp_negative_pressure: true,
             pressure_force: PressureForce::default(),
+            shifting: Shifting::default(),
             max_speed: None,
         }
     }

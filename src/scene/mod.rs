@@ -11,6 +11,7 @@ pub mod release;
 pub mod resolve;
 pub mod terrain;
 mod validate;
+pub mod velocity;
 
 pub use format::*;
 pub use resolve::{Resolved, resolve};

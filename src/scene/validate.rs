@@ -126,7 +126,7 @@ pub(super) fn validate(s: &Scene) -> Check {
     for (i, b) in s.fluid.iter().enumerate() {
         vec3(&format!("fluid[{i}].min"), b.min)?;
         vec3(&format!("fluid[{i}].max"), b.max)?;
-        vec3(&format!("fluid[{i}].velocity"), b.velocity)?;
+        b.velocity.compile(&format!("fluid[{i}].velocity"))?;
         if let Some(phi) = b.phi {
             range(&format!("fluid[{i}].phi"), phi, 0.0, 1.0, false, "snow volume fraction: 0 is air, 1 is snow")?;
         }
@@ -271,6 +271,12 @@ pub(super) fn validate(s: &Scene) -> Check {
         }
         _ => {}
     }
+    if n.shifting != Shifting::None && n.formulation == Formulation::Thesis {
+        return Err("numerics.shifting: the thesis formulation has no particle shifting; remove it or use formulation = \"powder\"".into());
+    }
+    if n.shifting != Shifting::None && n.smoothing_ratio < 1.0 {
+        return Err(format!("numerics.shifting with numerics.smoothing_ratio = {}: shifting finds free surfaces by the kernel's completeness, which needs h/dx >= 1; raise smoothing_ratio or remove shifting", n.smoothing_ratio));
+    }
     if let Some(v) = n.max_speed {
         range("numerics.max_speed", v, 0.0, 1.0e6, true, "divergence limit in m/s")?;
     }
@@ -408,7 +414,9 @@ fn in_plane(s: &Scene) -> Check {
     for (i, b) in s.fluid.iter().enumerate() {
         flat(&format!("fluid[{i}].min"), b.min)?;
         flat(&format!("fluid[{i}].max"), b.max)?;
-        flat(&format!("fluid[{i}].velocity"), b.velocity)?;
+        if b.velocity.value(2) != Some(0.0) {
+            return Err(format!("fluid[{i}].velocity[2]: a 2-D scene (domain.dimensions = 2) lives in the x-y plane; give [x, y] or z = 0"));
+        }
     }
     for (i, r) in s.release.iter().enumerate() {
         flat(&format!("release[{i}].velocity"), r.velocity)?;

@@ -87,6 +87,12 @@ pub(super) fn place(scene: &Scene, lat: &Lattice, surfaces: &Surfaces) -> Result
     let mut fluid_pos = Vec::new();
     let mut fluid_vel = Vec::new();
     let mut fluid_phi = Vec::new();
+    let fields = scene
+        .fluid
+        .iter()
+        .enumerate()
+        .map(|(i, b)| b.velocity.compile(&format!("fluid[{i}].velocity")).map_err(Error::input))
+        .collect::<Result<Vec<_>>>()?;
     let block_phi = |b: &FluidBlock| if scene.mixture.is_some() { b.phi.unwrap_or(1.0) } else { 1.0 };
     let lattice = |a: usize, i: i64| lat.coord(&d.min, a, i);
     // A block face on the domain's face follows the face when it snaps to the lattice.
@@ -97,7 +103,7 @@ pub(super) fn place(scene: &Scene, lat: &Lattice, surfaces: &Surfaces) -> Result
         for j in 0..n_axis[1] as i64 {
             for i in 0..n_axis[0] as i64 {
                 let x = [lattice(0, i), lattice(1, j), lattice(2, k)];
-                let block = scene.fluid.iter().find(|b| d.axes().all(|a| x[a] >= b.min[a] && x[a] < block_max(b, a)));
+                let block = scene.fluid.iter().enumerate().find(|(_, b)| d.axes().all(|a| x[a] >= b.min[a] && x[a] < block_max(b, a)));
                 if block.is_none() && !ambient && releases.is_empty() {
                     continue;
                 }
@@ -120,8 +126,8 @@ pub(super) fn place(scene: &Scene, lat: &Lattice, surfaces: &Surfaces) -> Result
                 }
                 fluid_pos.push(x);
                 match (block, released) {
-                    (Some(b), _) => {
-                        fluid_vel.push(b.velocity);
+                    (Some((i, b)), _) => {
+                        fluid_vel.push(fields[i].at(&format!("fluid[{i}].velocity"), x).map_err(Error::input)?);
                         fluid_phi.push(block_phi(b));
                     }
                     (None, Some((v, phi))) => {

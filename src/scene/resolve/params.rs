@@ -60,6 +60,7 @@ pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Param
         floor,
         alpha: num.artificial_viscosity,
         riemann: num.dissipation == Some(crate::model::Dissipation::Riemann),
+        shifting: num.shifting == crate::model::Shifting::DeltaPlus,
         c0,
         gamma: num.eos_exponent,
         clamp_negative_pressure: num.clamp_negative_pressure,

@@ -17,6 +17,8 @@ pub struct Plan {
     pub cells: u64,
     /// Kernel support radius over the spacing (how many neighbours a particle has).
     pub support_over_dx: f64,
+    /// Particle shifting is on (two more vectors per fluid particle).
+    pub shifting: bool,
 }
 
 impl Plan {
@@ -96,7 +98,8 @@ pub(super) fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
         None => 0,
     };
     let wall = padded - inside + planes + terrain;
-    Plan { dx, fluid, wall, cells: lat.grid.cell_count(), support_over_dx: lat.kernel.support() / dx }
+    let shifting = scene.numerics.shifting != crate::scene::Shifting::None;
+    Plan { dx, fluid, wall, cells: lat.grid.cell_count(), support_over_dx: lat.kernel.support() / dx, shifting }
 }
 
 /// The smallest y component of the terrain's surface normal over its cell centres (over

@@ -14,13 +14,16 @@
 //! - optional artificial viscosity (Monaghan 1992), alpha c0 h, on approaching pairs;
 //! - optional Riemann dissipation (Zhang, Hu & Adams 2017), [`riemann_pair`], on
 //!   approaching pairs, walls included (at their own zero velocity, whatever the slip);
-//! - gravity.
+//! - gravity;
+//! - with `numerics.shifting`, the delta-plus shift direction over the same pairs
+//!   ([`super::shifting`]).
 //!
 //! Walls take part with their pressure and volume (`wall_pressure`: Adami's extrapolated
 //! pressure with the rest volume, or their own summation density's); in the viscous terms
 //! with their ghost velocity (no-slip) or not at all (free-slip).
 
-use super::neighbors::{CHUNK, NeighborLists, Search};
+use super::neighbors::{CHUNK, ListChunk, NeighborLists, Search};
+use super::shifting::{ShiftSums, shifting_direction, shifting_pair};
 use crate::model::Params;
 use crate::model::{PressureForce, Slip};
 use rayon::prelude::*;
@@ -125,53 +128,90 @@ fn pair_force(
 }
 
 /// `lists`: the neighbours `density` found at the same positions (with r and dW/dr), visited
-/// in the same order.
-pub fn forces(params: &Params, fluid: &FluidView, wall: &WallView, lists: &NeighborLists, acc: &mut [[f64; 3]]) {
+/// in the same order. `shift`: with `numerics.shifting`, one entry per particle for its
+/// shift direction and velocity correction ([`super::shifting`]), else empty.
+pub fn forces(params: &Params, fluid: &FluidView, wall: &WallView, lists: &NeighborLists, acc: &mut [[f64; 3]], shift: &mut [([f64; 3], [f64; 3])]) {
+    if shift.is_empty() {
+        acc.par_chunks_mut(CHUNK).zip(&lists.chunks).enumerate().for_each(|(c, (acc, list))| {
+            forces_chunk(params, fluid, wall, c * CHUNK, list, acc, None)
+        });
+    } else {
+        let chunks = acc.par_chunks_mut(CHUNK).zip(shift.par_chunks_mut(CHUNK)).zip(&lists.chunks);
+        chunks.enumerate().for_each(|(c, ((acc, shift), list))| {
+            forces_chunk(params, fluid, wall, c * CHUNK, list, acc, Some(shift))
+        });
+    }
+}
+
+/// The accelerations (and shift directions) of the particles `first..` of one chunk.
+fn forces_chunk(
+    params: &Params,
+    fluid: &FluidView,
+    wall: &WallView,
+    first: usize,
+    list: &ListChunk,
+    acc: &mut [[f64; 3]],
+    mut shift: Option<&mut [([f64; 3], [f64; 3])]>,
+) {
     let search = Search::new(params);
     let wall_viscous = params.slip == Slip::NoSlip;
-    acc.par_chunks_mut(CHUNK).zip(&lists.chunks).enumerate().for_each(|(c, (acc, list))| {
-        for (k, ai) in acc.iter_mut().enumerate() {
-            let i = c * CHUNK + k;
-            let xi = fluid.pos[i];
-            let mu = |k: usize| params.viscosity(fluid.phi[k]) / params.laplacian_factor;
-            let mu_i = mu(i);
-            let me = (fluid.volume[i], fluid.rho[i], fluid.p[i], fluid.vel[i], mu_i);
-            let mut f = [0.0; 3];
-            let (fl, wl) = (&list.fluid, &list.wall);
-            let c_i = params.sound_speed(fluid.phi[i]);
-            for n in fl.range(k) {
-                let j = fl.j[n] as usize;
-                let d = search.separation(xi, fluid.pos[j]);
-                let other = (fluid.volume[j], fluid.rho[j], fluid.p[j], fluid.vel[j], mu(j));
-                let mut fij = pair_force(params, fl.dw[n], d, fl.r[n], me, other, true);
-                if params.riemann && fl.r[n] > 0.0 {
-                    let e = d.map(|c| c / fl.r[n]);
-                    let v_ij = [0, 1, 2].map(|a| fluid.vel[i][a] - fluid.vel[j][a]);
-                    let c_j = params.sound_speed(fluid.phi[j]);
-                    let fr = riemann_pair(fl.dw[n], e, v_ij, (me.0, me.1, c_i), (other.0, other.1, c_j));
-                    fij = [0, 1, 2].map(|a| fij[a] + fr[a]);
-                }
-                for a in 0..3 {
-                    f[a] += fij[a];
-                }
+    let kernel = params.kernel();
+    let w_dx = kernel.w(params.dx);
+    let completeness = |k: usize| fluid.rho[k] / params.rest_density(fluid.phi[k]);
+    for (k, ai) in acc.iter_mut().enumerate() {
+        let i = first + k;
+        let xi = fluid.pos[i];
+        let mu = |k: usize| params.viscosity(fluid.phi[k]) / params.laplacian_factor;
+        let mu_i = mu(i);
+        let me = (fluid.volume[i], fluid.rho[i], fluid.p[i], fluid.vel[i], mu_i);
+        let mut f = [0.0; 3];
+        let (fl, wl) = (&list.fluid, &list.wall);
+        let c_i = params.sound_speed(fluid.phi[i]);
+        let mut sums = shift.as_ref().map(|_| ShiftSums::new(completeness(i)));
+        for n in fl.range(k) {
+            let j = fl.j[n] as usize;
+            let d = search.separation(xi, fluid.pos[j]);
+            let other = (fluid.volume[j], fluid.rho[j], fluid.p[j], fluid.vel[j], mu(j));
+            let mut fij = pair_force(params, fl.dw[n], d, fl.r[n], me, other, true);
+            if params.riemann && fl.r[n] > 0.0 {
+                let e = d.map(|c| c / fl.r[n]);
+                let v_ij = [0, 1, 2].map(|a| fluid.vel[i][a] - fluid.vel[j][a]);
+                let c_j = params.sound_speed(fluid.phi[j]);
+                let fr = riemann_pair(fl.dw[n], e, v_ij, (me.0, me.1, c_i), (other.0, other.1, c_j));
+                fij = [0, 1, 2].map(|a| fij[a] + fr[a]);
             }
-            for n in wl.range(k) {
-                let w = wl.j[n] as usize;
-                let d = search.separation(xi, wall.pos[w]);
-                let other = (wall.volume[w], wall.rho[w], wall.p[w], wall.vel[w], mu_i);
-                let mut fiw = pair_force(params, wl.dw[n], d, wl.r[n], me, other, wall_viscous);
-                if params.riemann && wl.r[n] > 0.0 {
-                    // The wall stands still; it takes the fluid particle's sound speed.
-                    let e = d.map(|c| c / wl.r[n]);
-                    let fr = riemann_pair(wl.dw[n], e, fluid.vel[i], (me.0, me.1, c_i), (other.0, other.1, c_i));
-                    fiw = [0, 1, 2].map(|a| fiw[a] + fr[a]);
-                }
-                for a in 0..3 {
-                    f[a] += fiw[a];
-                }
+            if let Some(sums) = sums.as_mut().filter(|_| fl.r[n] > 0.0) {
+                let e = d.map(|c| c / fl.r[n]);
+                let dv = [0, 1, 2].map(|a| fluid.vel[j][a] - fluid.vel[i][a]);
+                shifting_pair(sums, kernel.w(fl.r[n]) / w_dx, other.0, fl.dw[n], e, Some((completeness(j), dv)));
             }
-            let m = params.particle_mass(fluid.phi[i]);
-            *ai = [0, 1, 2].map(|a| f[a] / m + params.gravity[a]);
+            for a in 0..3 {
+                f[a] += fij[a];
+            }
         }
-    });
+        for n in wl.range(k) {
+            let w = wl.j[n] as usize;
+            let d = search.separation(xi, wall.pos[w]);
+            let other = (wall.volume[w], wall.rho[w], wall.p[w], wall.vel[w], mu_i);
+            let mut fiw = pair_force(params, wl.dw[n], d, wl.r[n], me, other, wall_viscous);
+            if params.riemann && wl.r[n] > 0.0 {
+                // The wall stands still; it takes the fluid particle's sound speed.
+                let e = d.map(|c| c / wl.r[n]);
+                let fr = riemann_pair(wl.dw[n], e, fluid.vel[i], (me.0, me.1, c_i), (other.0, other.1, c_i));
+                fiw = [0, 1, 2].map(|a| fiw[a] + fr[a]);
+            }
+            if let Some(sums) = sums.as_mut().filter(|_| wl.r[n] > 0.0) {
+                let e = d.map(|c| c / wl.r[n]);
+                shifting_pair(sums, kernel.w(wl.r[n]) / w_dx, other.0, wl.dw[n], e, None);
+            }
+            for a in 0..3 {
+                f[a] += fiw[a];
+            }
+        }
+        let m = params.particle_mass(fluid.phi[i]);
+        *ai = [0, 1, 2].map(|a| f[a] / m + params.gravity[a]);
+        if let (Some(shift), Some(sums)) = (shift.as_deref_mut(), sums) {
+            shift[k] = shifting_direction(params, &sums, completeness(i));
+        }
+    }
 }

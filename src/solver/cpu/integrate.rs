@@ -4,13 +4,18 @@
 use crate::model::Params;
 use rayon::prelude::*;
 
-/// v += dt/2 a; x += dt v; wrap periodic axes.
-pub fn kick_drift(params: &Params, dt: f64, pos: &mut [[f64; 3]], vel: &mut [[f64; 3]], acc: &[[f64; 3]]) {
+/// v += dt/2 a; x += dt v (+ the particle shift, [`super::shifting::shift`], from the
+/// last force pass's directions and this step's largest speed, when `shift.0` holds them);
+/// wrap periodic axes.
+pub fn kick_drift(params: &Params, dt: f64, pos: &mut [[f64; 3]], vel: &mut [[f64; 3]], acc: &[[f64; 3]], shift: (&[([f64; 3], [f64; 3])], f64)) {
     let len = params.domain_len();
-    (pos, vel, acc).into_par_iter().with_min_len(1024).for_each(|(x, v, acc)| {
+    let (dirs, speed_max) = shift;
+    (pos, vel, acc).into_par_iter().enumerate().with_min_len(1024).for_each(|(i, (x, v, acc))| {
+        let (dr, dv) = if dirs.is_empty() { ([0.0; 3], [0.0; 3]) } else { super::shifting::shift(params, dirs[i], speed_max) };
         for a in 0..3 {
             v[a] += 0.5 * dt * acc[a];
-            x[a] += dt * v[a];
+            x[a] += dt * v[a] + dr[a];
+            v[a] += dv[a];
             if params.periodic[a] {
                 let lo = params.domain_min[a];
                 x[a] = lo + (x[a] - lo).rem_euclid(len[a]);

@@ -19,6 +19,7 @@ pub mod integrate;
 pub mod log_laplacian;
 pub mod neighbors;
 pub mod reduce;
+pub mod shifting;
 pub mod wall_pressure;
 
 use self::forces::{FluidView, WallView};
@@ -65,6 +66,9 @@ pub struct CpuSolver {
     pos: Vec<[f64; 3]>,
     vel: Vec<[f64; 3]>,
     acc: Vec<[f64; 3]>,
+    /// Shift directions of the last force pass (`numerics.shifting`; empty without it),
+    /// applied in the next drift.
+    shift: Vec<([f64; 3], [f64; 3])>,
     id: Vec<u32>,
     sigma: Vec<f64>,
     /// 1/sigma, the particle volume.
@@ -117,7 +121,7 @@ impl CpuSolver {
     /// scenes (tests/reliability.rs; the plan's counts are themselves upper bounds).
     pub fn estimate_bytes(plan: &crate::scene::resolve::Plan) -> u64 {
         let pairs = (4.0 / 3.0 * std::f64::consts::PI * plan.support_over_dx.powi(3)).ceil() as u64;
-        let per_fluid = 40 * 8 + pairs * 20;
+        let per_fluid = 40 * 8 + pairs * 20 + if plan.shifting { 48 } else { 0 };
         plan.fluid * per_fluid + plan.wall * 15 * 8 + plan.cells * 4
     }
 
@@ -143,6 +147,7 @@ impl CpuSolver {
             pos: res.fluid_pos.clone(),
             vel: res.fluid_vel.clone(),
             acc: vec![[0.0; 3]; n],
+            shift: if res.params.shifting { vec![([0.0; 3], [0.0; 3]); n] } else { Vec::new() },
             id: (0..n as u32).collect(),
             sigma: vec![0.0; n],
             volume: vec![0.0; n],
@@ -287,7 +292,7 @@ impl CpuSolver {
             p: &self.wall_p,
             volume: &self.wall_volume,
         };
-        forces::forces(prm, &fluid, &wall, &self.lists, &mut self.acc);
+        forces::forces(prm, &fluid, &wall, &self.lists, &mut self.acc, &mut self.shift);
         self.clock.mark("forces");
         // The mixture's passes, each only when the scene asks for its term.
         if let Some(mix) = &prm.mixture {
@@ -328,7 +333,7 @@ impl CpuSolver {
             return Ok(0.0);
         }
         let mixing = self.params.mixture.as_ref().is_some_and(|m| m.mixing);
-        integrate::kick_drift(&self.params, dt, &mut self.pos, &mut self.vel, &self.acc);
+        integrate::kick_drift(&self.params, dt, &mut self.pos, &mut self.vel, &self.acc, (&self.shift, r.speed_max));
         if mixing {
             integrate::mix(dt, &mut self.phi, &self.dphi);
         }
@@ -366,7 +371,7 @@ impl Backend for CpuSolver {
         }
         let coords = |c: &Coords| b(&c.x) + b(&c.y) + b(&c.z);
         let lists: u64 = self.lists.chunks.iter().map(|c| c.fluid.heap_bytes() + c.wall.heap_bytes()).sum();
-        b(&self.pos) + b(&self.vel) + b(&self.acc) + b(&self.id) + b(&self.sigma) + b(&self.volume)
+        b(&self.pos) + b(&self.vel) + b(&self.acc) + b(&self.shift) + b(&self.id) + b(&self.sigma) + b(&self.volume)
             + b(&self.rho) + b(&self.p) + b(&self.phi) + b(&self.dphi) + b(&self.alpha)
             + b(&self.cells.first) + b(&self.order) + lists + b(&self.keys) + b(&self.perm)
             + b(&self.gathered) + b(&self.gathered_id) + b(&self.gathered_phi)

@@ -66,6 +66,12 @@ pub struct GpuParams {
     pub conservative: u32,
     /// 1: the Riemann dissipation (`numerics.dissipation = "riemann"`).
     pub riemann: u32,
+    /// 1: delta-plus particle shifting (`numerics.shifting`), with 1/W(dx), the shift's
+    /// scale per unit of the largest speed and its cap [m] (`src/solver/cpu/shifting.rs`).
+    pub shifting: u32,
+    pub inv_w_dx: f32,
+    pub shift_scale: f32,
+    pub shift_cap: f32,
 }
 
 fn v4(a: [f64; 3]) -> [f32; 4] {
@@ -145,6 +151,10 @@ impl GpuParams {
             friction: p.friction as f32,
             conservative: (p.pressure_force == crate::model::PressureForce::Conservative) as u32,
             riemann: p.riemann as u32,
+            shifting: p.shifting as u32,
+            inv_w_dx: (1.0 / kernel.w(p.dx)) as f32,
+            shift_scale: crate::solver::cpu::shifting::shifting_scale(p) as f32,
+            shift_cap: (crate::solver::cpu::shifting::MAX_SHIFT * p.dx) as f32,
         }
     }
 }
@@ -163,7 +173,8 @@ pub struct GpuClock {
     pub fail_steps: u32,
     /// Simulation time at the start of the batch (for the gravity ramp).
     pub t0: f32,
-    pub _pad0: u32,
+    /// The step's largest fluid speed (the particle shift's scale).
+    pub speed_max: f32,
     pub _pad1: u32,
     pub _pad2: u32,
 }

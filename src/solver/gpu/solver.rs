@@ -122,6 +122,8 @@ impl GpuSolver {
         let vel = ctx.storage_buffer_init("vel", &vel_init);
         let ids = ctx.storage_buffer_init("ids", &ids_init);
         let acc = ctx.storage_buffer("acc", n as u64 * 16);
+        // Two vectors per particle with particle shifting, one unused vector without.
+        let shift = ctx.storage_buffer("shift", if params.shifting { n as u64 * 32 } else { 16 });
         let dens = ctx.storage_buffer("dens", n as u64 * 16);
         let pos_tmp = ctx.storage_buffer("pos_tmp", n as u64 * 16);
         let vel_tmp = ctx.storage_buffer("vel_tmp", n as u64 * 16);
@@ -215,6 +217,7 @@ impl GpuSolver {
                 (7, &wall_cells),
                 (8, &acc),
                 (9, &clock),
+                (10, &shift),
             ],
             n,
             WG,
@@ -262,7 +265,7 @@ impl GpuSolver {
         } else {
             None
         };
-        let kick_drift = make("kick_drift", "main", &[(0, u), (1, &clock), (2, &acc), (3, &pos), (4, &vel)], n, WG)?;
+        let kick_drift = make("kick_drift", "main", &[(0, u), (1, &clock), (2, &acc), (3, &pos), (4, &vel), (5, &shift)], n, WG)?;
         let kick = make("kick", "main", &[(0, u), (1, &clock), (2, &acc), (3, &vel)], n, WG)?;
         let reduce_partials = make(
             "reduce_partials",
@@ -466,9 +469,11 @@ impl GpuSolver {
     /// (position, velocity, acceleration, density, two sort scratch), five u32 (ids, keys,
     /// radix sort) and the mixture's alpha; per wall particle a position, a 32-byte state
     /// and a key; two u32 per grid cell for fluid and walls each; plus the frame read-back
-    /// (48 bytes per fluid particle). Checked against `memory_bytes` in tests/reliability.rs.
+    /// (48 bytes per fluid particle), and with particle shifting two more vectors per fluid
+    /// particle. Checked against `memory_bytes` in tests/reliability.rs.
     pub fn estimate_bytes(plan: &crate::scene::resolve::Plan) -> u64 {
-        plan.fluid * (6 * 16 + 6 * 4 + 48) + plan.wall * (16 + 32 + 4) + plan.cells * 16
+        let shift = if plan.shifting { 32 } else { 0 };
+        plan.fluid * (6 * 16 + 6 * 4 + 48 + shift) + plan.wall * (16 + 32 + 4) + plan.cells * 16
     }
 
     /// Refuses up front, before any particle is placed, a scene whose largest buffer exceeds

@@ -76,6 +76,7 @@ const SHARED: &[(&str, &str)] = wgsl_files!("shared/":
     "fluid_cells",
     "wall_cells",
     "pressure_pair",
+    "shifting",
     "kernel_wendland_c2",
     "kernel_cubic_spline",
     "reduction",
