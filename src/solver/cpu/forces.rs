@@ -211,7 +211,7 @@ fn forces_chunk(
         let m = params.particle_mass(fluid.phi[i]);
         *ai = [0, 1, 2].map(|a| f[a] / m + params.gravity[a]);
         if let (Some(shift), Some(sums)) = (shift.as_deref_mut(), sums) {
-            shift[k] = shifting_direction(params, &sums, completeness(i));
+            shift[k] = shifting_direction(&sums, completeness(i), params.gradient_factor);
         }
     }
 }

@@ -88,11 +88,12 @@ pub fn shifting_pair(sums: &mut ShiftSums, w_ratio: f64, vj: f64, dw: f64, e: [f
 
 /// The shift direction of a particle (the shift is -D times it), with the free-surface
 /// rules applied (nothing for an isolated particle, the tangential part near a surface),
-/// and the velocity change per unit of that direction, (grad v) dir: the particle's
+/// and the velocity change per unit of that direction, (grad v) dir with the sums' gradient
+/// divided by the rest lattice's factor `gradient_factor` (f_G): the particle's
 /// velocity is carried to where it is shifted (v(x + dr) = v + (grad v) dr), so shifting
 /// across a shear layer does not drag momentum along with it.
 #[inline]
-pub fn shifting_direction(params: &Params, sums: &ShiftSums, completeness_i: f64) -> ([f64; 3], [f64; 3]) {
+pub fn shifting_direction(sums: &ShiftSums, completeness_i: f64, gradient_factor: f64) -> ([f64; 3], [f64; 3]) {
     let dir = if completeness_i < ISOLATED {
         [0.0; 3]
     } else {
@@ -105,7 +106,7 @@ pub fn shifting_direction(params: &Params, sums: &ShiftSums, completeness_i: f64
         }
     };
     let g = &sums.grad_v;
-    let dv = [0, 1, 2].map(|r| (g[r][0] * dir[0] + g[r][1] * dir[1] + g[r][2] * dir[2]) / params.gradient_factor);
+    let dv = [0, 1, 2].map(|r| (g[r][0] * dir[0] + g[r][1] * dir[1] + g[r][2] * dir[2]) / gradient_factor);
     (dir, dv)
 }
 
@@ -139,16 +140,45 @@ mod tests {
     fn pushes_from_crowded_to_sparse_and_respects_surfaces() {
         let mut s = ShiftSums::new(1.0);
         // j at +x of i: e (from j to i) is -x, dW/dr < 0.
-        shifting_pair(&mut s, 0.5, 1.0, -2.0, [-1.0, 0.0, 0.0], Some(1.0));
-        let d = shifting_direction(&s, 1.0);
-        assert!(d[0] > 0.0 && d[1] == 0.0, "{d:?}");
+        shifting_pair(&mut s, 0.5, 1.0, -2.0, [-1.0, 0.0, 0.0], Some((1.0, [0.0; 3])));
+        let (d, _) = shifting_direction(&s, 1.0, 1.0);
         // The shift is -D d: towards -x, away from the crowding neighbour.
+        assert!(d[0] > 0.0 && d[1] == 0.0, "{d:?}");
         let mut s = ShiftSums::new(0.7);
         s.s = [1.0, 1.0, 0.0];
         s.n = [0.0, 3.0, 0.0];
-        assert_eq!(shifting_direction(&s, 0.7), [1.0, 0.0, 0.0]);
-        assert_eq!(shifting_direction(&s, 0.5), [0.0; 3]);
-        s.completeness_min = 0.9;
-        assert_eq!(shifting_direction(&s, 0.9), [1.0, 1.0, 0.0]);
+        assert_eq!(shifting_direction(&s, 0.7, 1.0).0, [1.0, 0.0, 0.0]);
+        assert_eq!(shifting_direction(&s, 0.5, 1.0).0, [0.0; 3]);
+        s.completeness_min = 0.95;
+        assert_eq!(shifting_direction(&s, 0.95, 1.0).0, [1.0, 1.0, 0.0]);
+    }
+
+    /// The velocity correction is (grad v) dr: on a rest lattice with a linear field
+    /// v = G x, the sums' gradient over f_G is G, so the correction is G dir to rounding.
+    #[test]
+    fn carries_a_linear_velocity_field_exactly() {
+        let kernel = crate::model::kernel::Kernel::new(crate::model::KernelKind::WendlandC2, 1.3, 2);
+        let (f_g, v0) = (kernel.gradient_lattice_factor(1.0), 1.0 / kernel.lattice_sum(1.0));
+        let g = [[0.3, -1.2, 0.0], [0.7, 0.1, 0.0], [0.0, 0.0, 0.0]];
+        let mut s = ShiftSums::new(1.0);
+        for i in -3i32..=3 {
+            for j in -3i32..=3 {
+                let d = [-(i as f64), -(j as f64), 0.0]; // x_i - x_j, particle i at the origin
+                let r = (d[0] * d[0] + d[1] * d[1]).sqrt();
+                if r == 0.0 || r >= kernel.support() {
+                    continue;
+                }
+                let xj = [i as f64, j as f64, 0.0];
+                let dv = [0, 1, 2].map(|a| g[a][0] * xj[0] + g[a][1] * xj[1]);
+                shifting_pair(&mut s, 0.0, v0, kernel.dw_dr(r), d.map(|c| c / r), Some((1.0, dv)));
+            }
+        }
+        let dir = [0.2, -0.5, 0.0];
+        s.s = dir;
+        let (_, dv) = shifting_direction(&s, 1.0, f_g);
+        for a in 0..2 {
+            let exact = g[a][0] * dir[0] + g[a][1] * dir[1];
+            assert!((dv[a] - exact).abs() < 1e-12, "component {a}: {} vs {exact}", dv[a]);
+        }
     }
 }
