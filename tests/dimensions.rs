@@ -132,7 +132,8 @@ fn flatten(mut s: powder::scene::Scene) -> powder::scene::Scene {
     s.domain.max[2] = 0.0;
     s.domain.periodic[2] = false;
     for b in &mut s.fluid {
-        (b.min[2], b.max[2], b.velocity[2]) = (0.0, 0.0, 0.0);
+        (b.min[2], b.max[2]) = (0.0, 0.0);
+        b.velocity.0[2] = powder::scene::velocity::Component::Value(0.0);
     }
     s
 }
