@@ -5,7 +5,8 @@
 #     timed over N steps with `powder simulate --profile N` (GPU timestamp queries; the
 #     wall clock on the CPU);
 #  2. the time-step penalty of the density ratio: the common Tait stiffness gives the light
-#     phase the sound speed c0 sqrt(rho+/rho-), and the CFL step falls with it.
+#     phase the sound speed c0 sqrt(rho+/rho-), and the CFL step falls with it; with
+#     numerics.stiffness = "per-phase" every phase has c0.
 # Usage: scripts/bench_mixture.sh [gpu|cpu] [N]. Prints markdown tables; asserts nothing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -65,10 +66,14 @@ for model in single "mixture, no terms" "mixture + mixing" "mixture + coupling" 
     echo "| $model | $ms | $(awk -v a="$ms" -v b="$base" 'BEGIN { printf "%.2f", a / b }') |"
 done
 echo
-echo "Time step against the density ratio (all terms on; CFL at the light phase's sound speed):"
+echo "Time step against the density ratio (all terms on; common stiffness: CFL at the light phase's sound speed; per phase: at c0):"
 echo
-echo "| rho+/rho- | dt [s] | steps per simulated second | dt penalty |"
-echo "|---|---|---|---|"
+echo "| rho+/rho- | common: dt [s] | steps per simulated second | dt penalty | per-phase: dt [s] | steps per simulated second | dt penalty |"
+echo "|---|---|---|---|---|---|---|"
+# final_dt LOG: the last step's dt.
+final_dt() {
+    target/release/powder inspect "$1" --json | python3 -c 'import json,sys; print("%.4g" % json.load(sys.stdin)["diagnostics"]["final"]["dt"])'
+}
 dt1=""
 for ratio in 1 10 100 1000; do
     # A 10 cm box (dt does not depend on its size) run for 0.02 s, so the equal steps the
@@ -77,9 +82,13 @@ for ratio in 1 10 100 1000; do
     scene "mixture + mixing + coupling + log" "$ratio" "[0.1, 0.1, 0.1]" "[0.05, 0.05, 0.05]" \
         | sed -e 's/^air_viscosity = 1.5e-5$/air_viscosity = 1e-3/' -e 's/^end_time = 0.001$/end_time = 0.02/' -e 's/^frame_every = 0.001$/frame_every = 0.02\ndiagnostics_every = 0.02/' > "$out/r.toml"
     target/release/powder simulate "$out/r.toml" -o "$out/r.mcap" --force --backend cpu --quiet
-    dt="$(target/release/powder inspect "$out/r.mcap" --json | python3 -c 'import json,sys; print("%.4g" % json.load(sys.stdin)["diagnostics"]["final"]["dt"])')"
+    dt="$(final_dt "$out/r.mcap")"
+    sed -e 's/^sound_speed = 15.0$/sound_speed = 15.0\nstiffness = "per-phase"/' "$out/r.toml" > "$out/p.toml"
+    target/release/powder simulate "$out/p.toml" -o "$out/p.mcap" --force --backend cpu --quiet
+    dtp="$(final_dt "$out/p.mcap")"
     [ -z "$dt1" ] && dt1="$dt"
-    echo "| $ratio | $dt | $(awk -v d="$dt" 'BEGIN { printf "%.0f", 1 / d }') | $(awk -v a="$dt1" -v b="$dt" 'BEGIN { printf "%.1f", a / b }') |"
+    row() { echo "$1 | $(awk -v d="$1" 'BEGIN { printf "%.0f", 1 / d }') | $(awk -v a="$dt1" -v b="$1" 'BEGIN { printf "%.1f", a / b }')"; }
+    echo "| $ratio | $(row "$dt") | $(row "$dtp") |"
 done
 echo
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)"

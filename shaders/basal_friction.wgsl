@@ -42,7 +42,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let e = d / r;
                 let dw = kernel_dw(r);
                 let s = wall[w];
-                push += pressure_pair(dw, e, 1.0 / di.x, di.y, di.z, s.rho.z, s.rho.x, s.vel_p.w);
+                push += pressure_pair(dw, e, 1.0 / di.x, di.y, di.z, s.rho.z, s.rho.x, s.vel_p.w, 0.0);
                 normal -= dw * e;
             }
         }

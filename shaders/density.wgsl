@@ -1,6 +1,7 @@
 // Number-density summation and Tait pressure (mirrors src/solver/cpu/density.rs):
 // sigma_i = sum_j W_ij over fluid and wall neighbours, rho_i = m_i sigma_i, V_i = 1/sigma_i,
-// p_i from the Tait law at the particle's own rest density rho(phi_i).
+// p_i from the Tait law at the particle's own rest density rho(phi_i). Per phase in a
+// mixture a fluid neighbour counts min(1, m_j/m_i) (density_weight in common.wgsl).
 
 #import common
 #import kernel
@@ -22,13 +23,22 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let xi = pos[i].xyz;
     let ci = cell_coord(xi);
     var sum = 0.0;
+    let phi = vel[i].w;
+    let rest_i = rest_density(phi);
+    let weighted = P.per_phase != 0u && P.two_phase != 0u;
     for (var o = first_neighbor_offset(); has_neighbor_offset(o); o = next_neighbor_offset(o)) {
         let c = neighbor_cell(ci, o);
         let fluid = fluid_range(c);
         for (var j = fluid.x; j < fluid.y; j++) {
             let d = separation(xi, pos[j].xyz);
             let r2 = dot(d, d);
-            if (r2 < P.support2) { sum += kernel_w(sqrt(r2)); }
+            if (r2 < P.support2) {
+                if (weighted) {
+                    sum += kernel_w(sqrt(r2)) * density_weight(rest_i, rest_density(vel[j].w));
+                } else {
+                    sum += kernel_w(sqrt(r2));
+                }
+            }
         }
         let walls = wall_range(c);
         for (var j = walls.x; j < walls.y; j++) {
@@ -37,7 +47,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             if (r2 < P.support2) { sum += kernel_w(sqrt(r2)); }
         }
     }
-    let phi = vel[i].w;
     let rho = particle_mass(phi) * sum;
-    dens[i] = vec4<f32>(sum, rho, tait_pressure_at(rho, rest_density(phi)), 0.0);
+    dens[i] = vec4<f32>(sum, rho, tait_pressure_at(rho, rest_i), 0.0);
 }

@@ -31,6 +31,7 @@ struct Side {
     u: vec3<f32>, // velocity
     mu: f32,    // dynamic viscosity / laplacian lattice factor
     c: f32,     // sound speed
+    rest: f32,  // rest density (a wall takes the fluid particle's)
 }
 
 // The Riemann dissipation of one pair as a force on a (mirrors riemann_pair): v the
@@ -49,7 +50,7 @@ fn riemann_pair(dw: f32, e: vec3<f32>, v: vec3<f32>, a: Side, b: Side) -> vec3<f
 fn pair_force(dw: f32, d: vec3<f32>, r: f32, a: Side, b: Side, viscous: bool) -> vec3<f32> {
     if (r <= 0.0) { return vec3<f32>(0.0); }
     let e = d / r;
-    var f = pressure_pair(dw, e, a.v, a.rho, a.p, b.v, b.rho, b.p);
+    var f = pressure_pair(dw, e, a.v, a.rho, a.p, b.v, b.rho, b.p, unlikeness(a.rest, b.rest));
     if (viscous) {
         let v = a.u - b.u;
         let denom = r * r + 0.01 * P.h * P.h;
@@ -71,7 +72,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let xi = pos[i].xyz;
     let di = dens[i];
     let vi = vel[i];
-    let me = Side(1.0 / di.x, di.y, di.z, vi.xyz, particle_mu(vi.w), sound_speed(vi.w));
+    let me = Side(1.0 / di.x, di.y, di.z, vi.xyz, particle_mu(vi.w), sound_speed(vi.w), rest_density(vi.w));
     let wall_viscous = P.no_slip != 0u;
     let ci = cell_coord(xi);
     var f = vec3<f32>(0.0);
@@ -89,7 +90,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let dj = dens[j];
                 let vj = vel[j];
                 let dw = kernel_dw(r);
-                let other = Side(1.0 / dj.x, dj.y, dj.z, vj.xyz, particle_mu(vj.w), sound_speed(vj.w));
+                let other = Side(1.0 / dj.x, dj.y, dj.z, vj.xyz, particle_mu(vj.w), sound_speed(vj.w), rest_density(vj.w));
                 f += pair_force(dw, d, r, me, other, true);
                 if (P.riemann != 0u && r > 0.0) {
                     f += riemann_pair(dw, d / r, me.u - other.u, me, other);
@@ -108,7 +109,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let r = sqrt(r2);
                 let s = wall[w];
                 let dw = kernel_dw(r);
-                let other = Side(s.rho.z, s.rho.x, s.vel_p.w, s.vel_p.xyz, me.mu, me.c);
+                let other = Side(s.rho.z, s.rho.x, s.vel_p.w, s.vel_p.xyz, me.mu, me.c, me.rest);
                 f += pair_force(dw, d, r, me, other, wall_viscous);
                 // The wall stands still (its ghost velocity is for the viscous term only).
                 if (P.riemann != 0u && r > 0.0) {

@@ -64,6 +64,10 @@ struct Params {
     inv_w_dx: f32,    // 1 / W(dx)
     shift_scale: f32, // cfl (2h)^2 / c0: the shift's D per unit of the largest speed
     shift_cap: f32,   // the largest shift of one step [m]
+    per_phase: u32,   // 1: each particle's own Tait stiffness rest c0^2 / gamma (numerics.stiffness)
+    _pad0: u32,       // to a multiple of 16 bytes
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // Wall particle state written by wall_pressure.wgsl: ghost velocity and pressure in
@@ -108,9 +112,16 @@ fn gravity_at(t: f32) -> vec3<f32> {
     return P.gravity.xyz * (0.5 * (1.0 - cos(3.14159265358979 * s)));
 }
 
+// The Tait stiffness of a particle of rest density `rest` (Tait::stiffness): the common
+// one, or per phase scaled by rest / rho0 so that its sound speed is c0.
+fn tait_b(rest: f32) -> f32 {
+    if (P.per_phase != 0u) { return P.eos_b * (rest / P.rho0); }
+    return P.eos_b;
+}
+
 // Tait pressure of a particle of rest density `rest` (Tait::pressure_at).
 fn tait_pressure_at(rho: f32, rest: f32) -> f32 {
-    var p = P.eos_b * (pow(rho / rest, P.gamma) - 1.0);
+    var p = tait_b(rest) * (pow(rho / rest, P.gamma) - 1.0);
     if (P.clamp_negative != 0u) {
         p = max(p, 0.0);
     }
@@ -136,11 +147,11 @@ fn tait_energy(m: f32, rho: f32, rest: f32, clamp: bool) -> f32 {
     } else {
         e = (pow(1.0 + x, g1) - 1.0) / g1 + 1.0 / (1.0 + x) - 1.0;
     }
-    return m * P.eos_b / rest * e;
+    return m * tait_b(rest) / rest * e;
 }
 
 fn tait_density_at(p: f32, rest: f32) -> f32 {
-    return rest * pow(max(p / P.eos_b + 1.0, 0.0), 1.0 / P.gamma);
+    return rest * pow(max(p / tait_b(rest) + 1.0, 0.0), 1.0 / P.gamma);
 }
 
 // The mixture's per-particle material (Params::rest_density, particle_mass, viscosity):
@@ -161,10 +172,25 @@ fn speed_limit(phi: f32) -> f32 {
     return P.max_speed * sqrt(P.rho0 / rest_density(phi));
 }
 
-// Sound speed of a particle with snow fraction phi under the common stiffness
-// (Params::sound_speed).
+// Sound speed of a particle with snow fraction phi: c0 per phase, c0 sqrt(rho0 / rest)
+// under the common stiffness (Params::sound_speed).
 fn sound_speed(phi: f32) -> f32 {
+    if (P.per_phase != 0u) { return P.c0; }
     return P.c0 * sqrt(P.rho0 / rest_density(phi));
+}
+
+// How much a fluid neighbour of rest density rest_j counts in the number density of a
+// particle of rest density rest_i, per phase in a mixture: min(1, m_j/m_i)
+// (Params::density_weight).
+fn density_weight(rest_i: f32, rest_j: f32) -> f32 {
+    return min(rest_j / rest_i, 1.0);
+}
+
+// How unlike two materials are, |rest_a - rest_b| / (rest_a + rest_b), per phase in a
+// mixture; 0 otherwise (Params::unlikeness).
+fn unlikeness(rest_a: f32, rest_b: f32) -> f32 {
+    if (P.per_phase == 0u || P.two_phase == 0u) { return 0.0; }
+    return abs(rest_a - rest_b) / (rest_a + rest_b);
 }
 
 // Dynamic viscosity over the Laplacian's lattice factor.

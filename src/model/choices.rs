@@ -79,6 +79,29 @@ impl Shifting {
     }
 }
 
+/// The Tait stiffness of each phase (`numerics.stiffness`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Stiffness {
+    /// One B = rho0 c0^2 / gamma for every particle, rho0 the heaviest phase: pressure is a
+    /// function of compression alone, so it is continuous across an interface at rest, but
+    /// a light phase's sound speed is c0 sqrt(rho0 / rho) and sets the time step (31.6 c0
+    /// for water in air).
+    #[default]
+    Common,
+    /// Each particle's own B = rho(phi) c0^2 / gamma (Rezavand, Zhang & Hu 2020): every phase
+    /// has the sound speed c0, so the step no longer shrinks with the density ratio. Pairs of
+    /// unlike particles meet at the impedance-weighted pressure (`src/solver/cpu/forces.rs`,
+    /// `pressure_pair`), so a heavy particle's pressure noise does not blow the light one off.
+    PerPhase,
+}
+
+impl Stiffness {
+    pub fn is_default(&self) -> bool {
+        *self == Stiffness::Common
+    }
+}
+
 /// SPH smoothing kernel.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]

@@ -1,5 +1,7 @@
-//! Tait equation of state with a common stiffness, p = B ((rho/rho0)^gamma - 1),
-//! B = rho0 c0^2 / gamma (Monaghan 1994; Becker & Teschner 2007).
+//! Tait equation of state, p = B ((rho/rest)^gamma - 1) (Monaghan 1994; Becker & Teschner
+//! 2007), with either one common stiffness B = rho0 c0^2 / gamma for every phase, rho0 the
+//! heaviest, or each particle's own, B = rest c0^2 / gamma (`numerics.stiffness =
+//! "per-phase"`; Rezavand, Zhang & Hu 2020), which gives every phase the sound speed c0.
 //! Mirrored by `tait_pressure` and `tait_density` in `shaders/shared/common.wgsl`.
 
 /// Tait parameters of one material.
@@ -10,11 +12,19 @@ pub struct Tait {
     pub gamma: f64,
     /// Clamp negative pressure to zero (free-surface tension artefact of summation density).
     pub clamp: bool,
+    /// Each rest density has its own stiffness, `b * rest / rho0`.
+    pub per_phase: bool,
 }
 
 impl Tait {
     pub fn new(rho0: f64, c0: f64, gamma: f64, clamp: bool) -> Tait {
-        Tait { rho0, b: rho0 * c0 * c0 / gamma, gamma, clamp }
+        Tait { rho0, b: rho0 * c0 * c0 / gamma, gamma, clamp, per_phase: false }
+    }
+
+    /// The stiffness B of a particle of rest density `rest`: the common one, or with
+    /// `per_phase` rest c0^2 / gamma, so that its sound speed sqrt(gamma B / rest) is c0.
+    pub fn stiffness(&self, rest: f64) -> f64 {
+        if self.per_phase { self.b * (rest / self.rho0) } else { self.b }
     }
 
     /// Pressure from density.
@@ -22,11 +32,11 @@ impl Tait {
         self.pressure_at(rho, self.rho0)
     }
 
-    /// Pressure of a particle of rest density `rest` at density rho, with the common
-    /// stiffness B: B ((rho/rest)^gamma - 1). Two phases at the same compression have the
-    /// same pressure, which keeps it continuous across their interface.
+    /// Pressure of a particle of rest density `rest` at density rho: B ((rho/rest)^gamma - 1)
+    /// with its [`Tait::stiffness`]. Under the common stiffness two phases at the same
+    /// compression have the same pressure; per phase the light one is softer.
     pub fn pressure_at(&self, rho: f64, rest: f64) -> f64 {
-        let p = self.b * ((rho / rest).powf(self.gamma) - 1.0);
+        let p = self.stiffness(rest) * ((rho / rest).powf(self.gamma) - 1.0);
         if self.clamp { p.max(0.0) } else { p }
     }
 
@@ -44,7 +54,7 @@ impl Tait {
         }
         let g1 = self.gamma - 1.0;
         let stored = if g1.abs() < 1e-12 { s.ln() } else { (s.powf(g1) - 1.0) / g1 };
-        m * self.b / rest * (stored + 1.0 / s - 1.0)
+        m * self.stiffness(rest) / rest * (stored + 1.0 / s - 1.0)
     }
 
     /// Density from pressure (the inverse), used for wall particles (Adami et al. 2012).
@@ -54,7 +64,7 @@ impl Tait {
 
     /// The inverse of [`Tait::pressure_at`] for rest density `rest`.
     pub fn density_at(&self, p: f64, rest: f64) -> f64 {
-        rest * (p / self.b + 1.0).max(0.0).powf(1.0 / self.gamma)
+        rest * (p / self.stiffness(rest) + 1.0).max(0.0).powf(1.0 / self.gamma)
     }
 }
 
@@ -79,5 +89,33 @@ mod tests {
                 assert!(t.internal_energy_at(m, rho, 1000.0) >= 0.0);
             }
         }
+    }
+
+    /// Per phase, a light particle's stiffness is scaled by its rest density, so its sound
+    /// speed sqrt(gamma B / rest) is c0 (the common law gives c0 sqrt(rho0 / rest)); density
+    /// and pressure stay each other's inverse and the energy the integral of p / rho^2.
+    #[test]
+    fn per_phase_stiffness_gives_every_rest_density_the_sound_speed_c0() {
+        let (c0, gamma) = (20.0, 7.0);
+        let common = Tait::new(1000.0, c0, gamma, false);
+        let per = Tait { per_phase: true, ..common };
+        for rest in [1000.0, 100.0, 1.0] {
+            let c = (gamma * per.stiffness(rest) / rest).sqrt();
+            assert!((c - c0).abs() < 1e-12 * c0, "rest {rest}: c = {c}");
+            let c_common = (gamma * common.stiffness(rest) / rest).sqrt();
+            assert!((c_common - c0 * (1000.0 / rest).sqrt()).abs() < 1e-9 * c_common);
+            assert_eq!(per.pressure_at(rest, rest), 0.0);
+            assert_eq!(per.internal_energy_at(0.5, rest, rest), 0.0);
+            for s in [0.97, 1.02] {
+                let rho = s * rest;
+                let p = per.pressure_at(rho, rest);
+                assert!((per.density_at(p, rest) - rho).abs() < 1e-9 * rho);
+                let d = 1e-6 * rest;
+                let de = (per.internal_energy_at(0.5, rho + d, rest) - per.internal_energy_at(0.5, rho - d, rest)) / (2.0 * d);
+                let want = 0.5 * p / (rho * rho);
+                assert!((de - want).abs() <= 1e-5 * want.abs(), "rest {rest} s {s}: {de} vs {want}");
+            }
+        }
+        assert_eq!(per.pressure_at(1010.0, 1000.0), common.pressure_at(1010.0, 1000.0));
     }
 }

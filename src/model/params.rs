@@ -76,8 +76,9 @@ pub struct Params {
     pub mixture: Option<MixtureParams>,
     /// Largest kinematic viscosity of any particle [m^2/s] (the viscous step limit).
     pub nu_max: f64,
-    /// Largest sound speed of any particle, c0 sqrt(rho0 / lightest rest density) [m/s]:
-    /// the common stiffness makes the light phase's sound speed set the CFL step.
+    /// Largest sound speed of any particle [m/s]: under the common stiffness
+    /// c0 sqrt(rho0 / lightest rest density), the light phase's, which sets the CFL step;
+    /// c0 per phase.
     pub c_max: f64,
     /// Unit vector against gravity along a domain axis, and the domain floor's height
     /// along it [m] (cloud height).
@@ -91,6 +92,10 @@ pub struct Params {
     /// Delta-plus particle shifting (`numerics.shifting = "delta-plus"`).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub shifting: bool,
+    /// Each particle's own Tait stiffness rho(phi) c0^2 / gamma (`numerics.stiffness =
+    /// "per-phase"`), so every phase has the sound speed c0.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub per_phase_stiffness: bool,
     /// Artificial sound speed [m/s].
     pub c0: f64,
     pub gamma: f64,
@@ -138,7 +143,37 @@ impl Params {
     }
 
     pub fn tait(&self) -> Tait {
-        Tait::new(self.rho0, self.c0, self.gamma, self.clamp_negative_pressure)
+        let tait = Tait::new(self.rho0, self.c0, self.gamma, self.clamp_negative_pressure);
+        Tait { per_phase: self.per_phase_stiffness, ..tait }
+    }
+
+    /// Whether the density summation weighs neighbours by [`Params::density_weight`]: per
+    /// phase, in a mixture.
+    pub fn phase_weighted_density(&self) -> bool {
+        self.per_phase_stiffness && self.mixture.is_some()
+    }
+
+    /// How much fluid neighbour j counts in particle i's number density under per-phase
+    /// stiffness: min(1, m_j / m_i) = min(1, rho(phi_j) / rho(phi_i)), so a heavy particle
+    /// counts a light one by its mass and a light one counts a heavy one by its volume
+    /// (`solver::cpu::density`). 1 otherwise.
+    pub fn density_weight(&self, phi_i: f64, phi_j: f64) -> f64 {
+        if !self.phase_weighted_density() {
+            return 1.0;
+        }
+        (self.rest_density(phi_j) / self.rest_density(phi_i)).min(1.0)
+    }
+
+    /// How unlike two particles' materials are, |rho_i - rho_j| / (rho_i + rho_j) of their
+    /// rest densities: the weight of the impedance-weighted pressure in their pair
+    /// (`pressure_pair`); 0 under the common stiffness, where one compression means one
+    /// pressure in every phase.
+    pub fn unlikeness(&self, phi_i: f64, phi_j: f64) -> f64 {
+        if !self.phase_weighted_density() {
+            return 0.0;
+        }
+        let (a, b) = (self.rest_density(phi_i), self.rest_density(phi_j));
+        (a - b).abs() / (a + b)
     }
 
     /// Length of each axis (the period on periodic axes).
@@ -173,9 +208,12 @@ impl Params {
         dt
     }
 
-    /// Sound speed of a particle with snow fraction phi: c0 sqrt(rho0 / rest density), the
-    /// common stiffness's (c0 for a single phase) [m/s].
+    /// Sound speed of a particle with snow fraction phi: c0 sqrt(rho0 / rest density) under
+    /// the common stiffness (c0 for a single phase), c0 per phase [m/s].
     pub fn sound_speed(&self, phi: f64) -> f64 {
+        if self.per_phase_stiffness {
+            return self.c0;
+        }
         self.c0 * (self.rho0 / self.rest_density(phi)).sqrt()
     }
 

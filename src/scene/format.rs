@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::model::is_zero;
-pub use crate::model::choices::{Dissipation, Formulation, KernelKind, PressureForce, Shifting, Slip};
+pub use crate::model::choices::{Dissipation, Formulation, KernelKind, PressureForce, Shifting, Slip, Stiffness};
 pub use crate::model::mixture::Mixture;
 
 /// A complete scene. See `examples/*.toml` and the README's scene reference.
@@ -443,9 +443,16 @@ pub struct Numerics {
     /// tear them; tangential only near a free surface). See README, "Particle shifting".
     #[serde(default, skip_serializing_if = "Shifting::is_default")]
     pub shifting: Shifting,
+    /// The Tait stiffness of a mixture's phases: `common` (the default: one B set by the
+    /// heaviest phase, so the light phase's sound speed sets the step) or `per-phase` (each
+    /// particle's own B = rho c0^2 / gamma: one sound speed c0 for all, unlike particles
+    /// meeting at the impedance-weighted pressure). See README, "One sound speed per phase".
+    #[serde(default, skip_serializing_if = "Stiffness::is_default")]
+    pub stiffness: Stiffness,
     /// Speed [m/s] above which the run is declared diverged. Default: c0 (a flow faster
     /// than the artificial sound speed has left the weakly compressible regime); in a
-    /// mixture each particle's own sound speed, c0 sqrt(rho0 / its rest density).
+    /// mixture under the common stiffness each particle's own sound speed,
+    /// c0 sqrt(rho0 / its rest density).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_speed: Option<f64>,
 }
@@ -482,6 +489,7 @@ impl Default for Numerics {
             clamp_negative_pressure: true,
             pressure_force: PressureForce::default(),
             shifting: Shifting::default(),
+            stiffness: Stiffness::default(),
             max_speed: None,
         }
     }

@@ -277,6 +277,9 @@ pub(super) fn validate(s: &Scene) -> Check {
     if n.shifting != Shifting::None && n.smoothing_ratio < 1.0 {
         return Err(format!("numerics.shifting with numerics.smoothing_ratio = {}: shifting finds free surfaces by the kernel's completeness, which needs h/dx >= 1; raise smoothing_ratio or remove shifting", n.smoothing_ratio));
     }
+    if n.stiffness == Stiffness::PerPhase && n.formulation == Formulation::Thesis {
+        return Err("numerics.stiffness: the thesis formulation keeps its own equation of state; remove numerics.stiffness or use formulation = \"powder\"".into());
+    }
     if let Some(v) = n.max_speed {
         range("numerics.max_speed", v, 0.0, 1.0e6, true, "divergence limit in m/s")?;
     }

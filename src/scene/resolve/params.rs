@@ -37,7 +37,9 @@ pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Param
         Some(m) => (m.density(phi_hi), m.density(phi_lo), m.max_kinematic_viscosity(phi_lo, phi_hi)),
         None => (scene.material.density, scene.material.density, scene.material.viscosity),
     };
-    let c_max = if rho_min < rho0 { c0 * (rho0 / rho_min).sqrt() } else { c0 };
+    // Per phase, every particle's sound speed is c0.
+    let per_phase = num.stiffness == crate::model::Stiffness::PerPhase;
+    let c_max = if rho_min < rho0 && !per_phase { c0 * (rho0 / rho_min).sqrt() } else { c0 };
     let (up, floor) = up_and_floor(g, &d.min, &dmax);
     let fixed_dt = match num.formulation {
         Formulation::Powder => 0.0,
@@ -61,6 +63,7 @@ pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Param
         alpha: num.artificial_viscosity,
         riemann: num.dissipation == Some(crate::model::Dissipation::Riemann),
         shifting: num.shifting == crate::model::Shifting::DeltaPlus,
+        per_phase_stiffness: per_phase,
         c0,
         gamma: num.eos_exponent,
         clamp_negative_pressure: num.clamp_negative_pressure,
@@ -69,7 +72,7 @@ pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Param
         gravity_ramp: scene.gravity.ramp_time,
         cfl: num.cfl,
         max_speed,
-        max_speed_scales: num.max_speed.is_none() && scene.mixture.is_some(),
+        max_speed_scales: num.max_speed.is_none() && scene.mixture.is_some() && !per_phase,
         domain_min: d.min,
         domain_max: dmax,
         periodic: d.periodic,

@@ -59,7 +59,7 @@ pub fn basal_friction(
                 }
                 let d = search.separation(xi, wall.pos[w]);
                 let e = d.map(|x| x / r);
-                push += DVec3::from(pressure_pair(params, wl.dw[n], e, (vi, rho_i, p_i), (wall.volume[w], wall.rho[w], wall.p[w])));
+                push += DVec3::from(pressure_pair(params, wl.dw[n], e, (vi, rho_i, p_i), (wall.volume[w], wall.rho[w], wall.p[w]), 0.0));
                 normal -= wl.dw[n] * DVec3::from(e);
             }
             let len = normal.length();

@@ -3,7 +3,15 @@
 //! sigma_i = sum_j W_ij over fluid and wall neighbours (self included); the particle's
 //! volume is 1/sigma_i and its density m_i sigma_i (Hu & Adams 2006), so pressure stays
 //! continuous across density jumps. Pressure from the Tait equation with the particle's
-//! own rest density rho(phi_i) and the common stiffness.
+//! own rest density rho(phi_i) and its stiffness (`model::eos`).
+//!
+//! With per-phase stiffness in a mixture a fluid neighbour counts by
+//! [`Params::density_weight`], min(1, m_j/m_i): a heavy particle counts a lighter one by its
+//! mass, so water next to air sees a free surface (its pressure does not follow the air's
+//! compression, which the air's stiffness, a thousandth of the water's, lets reach
+//! percents), and a light particle counts a heavier one by its volume, so air next to water
+//! has its full support (Rezavand, Zhang & Hu 2020, whose water sums water only and whose
+//! air counts water by volume).
 //!
 //! The neighbours found here are kept in `lists` for the force pass, and the volumes
 //! 1/sigma_i in `volume`. `coords` and `wall_coords` are `pos` and `wall_pos` as x, y, z
@@ -84,6 +92,7 @@ fn density_chunk(params: &Params, sets: Sets, first: usize, out: Out, list: &mut
     let kernel = params.kernel();
     let tait = params.tait();
     let search = Search::new(params);
+    let phase_weighted = params.phase_weighted_density();
     let mut w = Vec::new();
     list.fluid.clear();
     list.wall.clear();
@@ -95,21 +104,26 @@ fn density_chunk(params: &Params, sets: Sets, first: usize, out: Out, list: &mut
         } else {
             list.wall.close_empty();
         }
+        let phi_i = phi[first + k];
         let mut sum = 0.0;
-        for pairs in [&mut list.fluid, &mut list.wall] {
+        for (set, pairs) in [&mut list.fluid, &mut list.wall].into_iter().enumerate() {
             // W and dW/dr (kept for the force pass) of all pairs, then the sum in list order.
             let range = pairs.range(k);
             w.resize(range.len(), 0.0);
-            for (w, (&r, dw)) in w.iter_mut().zip(pairs.r[range.clone()].iter().zip(&mut pairs.dw[range])) {
+            for (w, (&r, dw)) in w.iter_mut().zip(pairs.r[range.clone()].iter().zip(&mut pairs.dw[range.clone()])) {
                 *w = kernel.w(r);
                 *dw = kernel.dw_dr(r);
+            }
+            if phase_weighted && set == 0 {
+                for (w, &j) in w.iter_mut().zip(&pairs.j[range]) {
+                    *w *= params.density_weight(phi_i, phi[j as usize]);
+                }
             }
             for &w in &w {
                 sum += w;
             }
         }
         // Mass and rest density from the particle's own phi (both rho0 for one phase).
-        let phi_i = phi[first + k];
         out.sigma[k] = sum;
         out.volume[k] = 1.0 / sum;
         out.rho[k] = params.particle_mass(phi_i) * sum;

@@ -51,15 +51,22 @@ pub struct WallView<'a> {
 }
 
 /// The pressure term of one pair's contribution to m_i a_i, with e the unit vector from j
-/// to i and the sides' (volume, density, pressure).
+/// to i, the sides' (volume, density, pressure) and `unlike` = [`Params::unlikeness`] of
+/// their materials. With per-phase stiffness a pair of unlike particles meets at the
+/// impedance-weighted pressure p~_ij = (rho_j p_i + rho_i p_j)/(rho_i + rho_j) (Z = rho c0
+/// on both sides; Rezavand, Zhang & Hu 2020): in the conservative form each side's
+/// pressure moves toward p~_ij by the weight `unlike`, so like particles keep the
+/// variational pair exactly and water next to air feels the air's pressure, not its own
+/// noise times the density ratio. (The adami form is already density-weighted.)
 #[inline]
-pub(super) fn pressure_pair(params: &Params, dw: f64, e: [f64; 3], (vi, rho_i, p_i): (f64, f64, f64), (vj, rho_j, p_j): (f64, f64, f64)) -> [f64; 3] {
+pub(super) fn pressure_pair(params: &Params, dw: f64, e: [f64; 3], (vi, rho_i, p_i): (f64, f64, f64), (vj, rho_j, p_j): (f64, f64, f64), unlike: f64) -> [f64; 3] {
+    let p_ij = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
     let fp = match params.pressure_force {
-        PressureForce::Conservative => -(vi * vi * p_i + vj * vj * p_j) * dw / params.gradient_factor,
-        PressureForce::Adami => {
-            let p_ij = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
-            -(vi * vi + vj * vj) * p_ij * dw / params.gradient_factor
+        PressureForce::Conservative => {
+            let (pi, pj) = if unlike > 0.0 { (p_i + unlike * (p_ij - p_i), p_j + unlike * (p_ij - p_j)) } else { (p_i, p_j) };
+            -(vi * vi * pi + vj * vj * pj) * dw / params.gradient_factor
         }
+        PressureForce::Adami => -(vi * vi + vj * vj) * p_ij * dw / params.gradient_factor,
     };
     e.map(|c| fp * c)
 }
@@ -96,12 +103,13 @@ fn pair_force(
     (vi, rho_i, p_i, v_i, mu_i): (f64, f64, f64, [f64; 3], f64),
     (vj, rho_j, p_j, v_j, mu_j): (f64, f64, f64, [f64; 3], f64),
     viscous: bool,
+    unlike: f64,
 ) -> [f64; 3] {
     if r <= 0.0 {
         return [0.0; 3];
     }
     let e = d.map(|c| c / r);
-    let mut f = pressure_pair(params, dw, e, (vi, rho_i, p_i), (vj, rho_j, p_j));
+    let mut f = pressure_pair(params, dw, e, (vi, rho_i, p_i), (vj, rho_j, p_j), unlike);
     if viscous {
         let v = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
         let eta2 = 0.01 * params.h * params.h;
@@ -172,7 +180,8 @@ fn forces_chunk(
             let j = fl.j[n] as usize;
             let d = search.separation(xi, fluid.pos[j]);
             let other = (fluid.volume[j], fluid.rho[j], fluid.p[j], fluid.vel[j], mu(j));
-            let mut fij = pair_force(params, fl.dw[n], d, fl.r[n], me, other, true);
+            let unlike = params.unlikeness(fluid.phi[i], fluid.phi[j]);
+            let mut fij = pair_force(params, fl.dw[n], d, fl.r[n], me, other, true, unlike);
             if params.riemann && fl.r[n] > 0.0 {
                 let e = d.map(|c| c / fl.r[n]);
                 let v_ij = [0, 1, 2].map(|a| fluid.vel[i][a] - fluid.vel[j][a]);
@@ -193,7 +202,8 @@ fn forces_chunk(
             let w = wl.j[n] as usize;
             let d = search.separation(xi, wall.pos[w]);
             let other = (wall.volume[w], wall.rho[w], wall.p[w], wall.vel[w], mu_i);
-            let mut fiw = pair_force(params, wl.dw[n], d, wl.r[n], me, other, wall_viscous);
+            // A wall carries the law of the fluid next to it.
+            let mut fiw = pair_force(params, wl.dw[n], d, wl.r[n], me, other, wall_viscous, 0.0);
             if params.riemann && wl.r[n] > 0.0 {
                 // The wall stands still; it takes the fluid particle's sound speed.
                 let e = d.map(|c| c / wl.r[n]);

@@ -72,6 +72,12 @@ pub struct GpuParams {
     pub inv_w_dx: f32,
     pub shift_scale: f32,
     pub shift_cap: f32,
+    /// 1: each particle's own Tait stiffness (`numerics.stiffness = "per-phase"`).
+    pub per_phase: u32,
+    /// The block's size to a multiple of 16 bytes, as WGSL rounds a uniform struct.
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
 }
 
 fn v4(a: [f64; 3]) -> [f32; 4] {
@@ -155,6 +161,10 @@ impl GpuParams {
             inv_w_dx: (1.0 / kernel.w(p.dx)) as f32,
             shift_scale: crate::solver::cpu::shifting::shifting_scale(p) as f32,
             shift_cap: (crate::solver::cpu::shifting::MAX_SHIFT * p.dx) as f32,
+            per_phase: p.per_phase_stiffness as u32,
+            _pad0: 0,
+            _pad1: 0,
+            _pad2: 0,
         }
     }
 }
