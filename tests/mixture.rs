@@ -262,21 +262,45 @@ fn check_clean_run(text: &str, dir: &std::path::Path, ratio: f64, phi: f64) {
     assert!(dm <= 1e-12 && ds <= 1e-12, "ratio {ratio}, phi {phi}: mass drift {dm:.2e}, snow {ds:.2e}");
 }
 
-/// The bundled powder cloud (slope, runout, still air) starts cleanly: its first 2 ms (about
-/// 140 steps at the air's sound speed) on the CPU keep phi in [0, 1] and both phases' mass.
+/// The bundled powder cloud (slope, runout, still air; per-phase stiffness, Riemann
+/// dissipation) starts cleanly: its first 0.05 s (the gravity ramp, about 330 steps) on the
+/// CPU keep phi in [0, 1] and both phases' mass (Fick mixing moves phi: 1e-12, rounding),
+/// and no particle outruns what the release's energy allows. The snow can at most turn
+/// its whole drop, from the release's top at 0.85 m to the floor, into speed,
+/// sqrt(2 g 0.85 m) = 4.1 m/s; air pushed aside by it may reach twice the body's speed
+/// (potential flow past a circular cylinder), 8.2 m/s. Measured at 0.05 s: snow 0.27 m/s,
+/// air 0.82 m/s in the frames, 0.86 m/s in the diagnostics (the whole 3 s run: 3.6 and
+/// 7.6 m/s; README, "The snow/air mixture"). The same scene with the conservative pressure
+/// force, whose walls carry their own number density, threw particles at 35 m/s within
+/// 1 ms off the inclined plane, and under the common stiffness with artificial viscosity the
+/// issue that asked for this saw 3.0 m/s at 0.1 s.
 #[test]
 fn powder_cloud_example_starts_cleanly() {
     let text = std::fs::read_to_string(repo().join("examples/powder_cloud.toml")).unwrap();
-    let ov = Overrides { until: Some(0.002), frame_every: Some(0.002), ..Default::default() };
+    let ov = Overrides { until: Some(0.05), frame_every: Some(0.01), ..Default::default() };
     let res = resolve(&text, &ov);
     let dir = tempfile::tempdir().unwrap();
     let log = run_to_log(Which::Cpu, &res, &text, dir.path(), "cloud");
     let d = log.diagnostics().unwrap();
     let (first, last) = (&d[0], d.last().unwrap());
-    assert!((last.t - 0.002).abs() < 1e-12);
+    assert!((last.t - 0.05).abs() < 1e-12);
     let rel = |a: f64, b: f64| (a - b).abs() / b;
     assert!(rel(last.snow_mass.unwrap(), first.snow_mass.unwrap()) < 1e-12);
     assert!(rel(last.air_mass.unwrap(), first.air_mass.unwrap()) < 1e-12);
-    assert!(last.phi_min.unwrap() >= 0.0 && last.phi_max.unwrap() <= 1.0);
-    eprintln!("powder_cloud: {} fluid particles, {} steps to 2 ms, dt {:.2e} s", res.fluid_particles, last.step, last.dt);
+    assert!(d.iter().all(|s| s.phi_min.unwrap() >= -1e-12 && s.phi_max.unwrap() <= 1.0 + 1e-12));
+    let snow_bound = (2.0 * 9.81 * 0.85f64).sqrt();
+    let (mut snow, mut air) = (0.0f64, 0.0f64);
+    for f in log.frames().unwrap() {
+        for (v, &phi) in f.velocity.iter().zip(&f.phi) {
+            let s = ((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) as f64).sqrt();
+            if phi >= 0.5 { snow = snow.max(s) } else { air = air.max(s) }
+        }
+    }
+    let fastest = d.iter().map(|s| s.max_speed).fold(0.0, f64::max);
+    eprintln!(
+        "powder_cloud: {} fluid particles, {} steps to 0.05 s, dt {:.2e} s; fastest snow {snow:.2} m/s, air {air:.2} m/s in the frames, {fastest:.2} m/s between",
+        res.fluid_particles, last.step, last.dt
+    );
+    assert!(snow < snow_bound, "snow at {snow:.2} m/s, above sqrt(2 g 0.85 m) = {snow_bound:.2}");
+    assert!(air < 2.0 * snow_bound && fastest < 2.0 * snow_bound, "air at {air:.2} m/s (fastest sample {fastest:.2}), above {:.2}", 2.0 * snow_bound);
 }
