@@ -408,14 +408,19 @@ fn check_passes_on_the_log_it_was_made_from() {
     assert_eq!(c[1]["tolerance"]["time_shift"], 0.001);
     assert_eq!(c[0]["unit"], "J");
 
-    // Every committed golden and the fresh one follow the JSON Schema, where Python's
-    // jsonschema is installed (the Rust side checks the schema against the structs).
+    // Every committed golden and the fresh one follow the JSON Schema, checked by Python's
+    // jsonschema (the Rust side checks the schema against the structs).
     let mut files: Vec<PathBuf> = ci_scenes().iter().map(|s| golden_path(&s.name)).collect();
     files.push(g1.clone());
     validate_with_python(&files);
 }
 
+/// Validates `files` against schemas/golden.schema.json with Python's jsonschema. CI
+/// installs it (scripts/setup.sh: tests/python/requirements.txt), so a missing python3 or
+/// jsonschema fails the test with one line saying what to install, rather than passing
+/// with the schema unchecked.
 fn validate_with_python(files: &[PathBuf]) {
+    const INSTALL: &str = "python3 -m pip install -r tests/python/requirements.txt";
     let script = "import json,sys,jsonschema\n\
         s=json.load(open(sys.argv[1]))\n\
         jsonschema.Draft202012Validator.check_schema(s)\n\
@@ -428,16 +433,18 @@ fn validate_with_python(files: &[PathBuf]) {
     cmd.args(files);
     match cmd.output() {
         Ok(o) if o.status.success() => {}
-        Ok(o) if err(&o).contains("No module named 'jsonschema'") => {
-            eprintln!(
-                "python3 has no jsonschema module: golden files not validated against the schema"
-            );
-        }
+        Ok(o) if err(&o).contains("No module named 'jsonschema'") => panic!(
+            "python3 has no jsonschema module, needed to validate the goldens against \
+             schemas/golden.schema.json: {INSTALL}"
+        ),
         Ok(o) => panic!(
             "golden files do not follow schemas/golden.schema.json: {}",
             err(&o)
         ),
-        Err(e) => eprintln!("no python3 ({e}): golden files not validated against the schema"),
+        Err(e) => panic!(
+            "cannot run python3 ({e}), needed to validate the goldens against \
+             schemas/golden.schema.json: install Python 3, then {INSTALL}"
+        ),
     }
 }
 

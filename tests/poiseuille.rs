@@ -34,18 +34,34 @@ fn velocity_profile_matches_the_series_solution() {
         let mut sum = vec![0.0; layers];
         let mut count = vec![0usize; layers];
         for (x, v) in f.position.iter().zip(&f.velocity) {
-            let l = ((x[1] as f64 / p.dx).floor() as usize).min(layers - 1);
+            // Inside the channel (a NaN is not): a cast would put a particle below the
+            // plate, or a NaN, into layer 0 without a word.
+            let y = x[1] as f64;
+            assert!((0.0..=height).contains(&y), "a particle at y = {y} m, outside the channel, at t = {}", f.t);
+            let l = ((y / p.dx).floor() as usize).min(layers - 1);
             sum[l] += v[0] as f64;
             count[l] += 1;
         }
         let mut worst: f64 = 0.0;
         for l in 0..layers {
             let y = (l as f64 + 0.5) * p.dx;
+            // Every layer starts with its 8 particles (320 over 40 layers) on its centre line,
+            // and a laminar flow along x moves none half a spacing across (measured: 8 in every
+            // layer of every frame): an empty layer is a failure, not a layer to skip (its
+            // mean would be 0/0, a NaN that `f64::max` drops).
+            assert!(count[l] > 0, "layer {l} (y = {:.1} um) has no particles at t = {}", y * 1e6, f.t);
             let u = sum[l] / count[l] as f64;
             let ua = analytic(y, f.t, g, nu, height);
-            worst = worst.max((u - ua).abs() / u_peak);
+            let e = (u - ua).abs() / u_peak;
+            assert!(e.is_finite(), "layer {l} (y = {:.1} um): mean velocity {u} m/s at t = {}", y * 1e6, f.t);
+            worst = worst.max(e);
         }
-        eprintln!("t = {:.2} s: worst layer error {:.2} % of the steady peak", f.t, worst * 100.0);
+        let fewest = count.iter().min().unwrap();
+        eprintln!(
+            "t = {:.2} s: worst layer error {:.2} % of the steady peak, fewest particles in a layer {fewest}",
+            f.t,
+            worst * 100.0
+        );
         // 1 % (the slab measured 0.43 % at 20 particles across): without the rest-lattice
         // normalisation of the Laplacian the flow runs 4 % fast at h/dx = 1.3; a free-slip
         // wall or a missing factor 2 in the viscous term gives tens of percent.

@@ -1,57 +1,85 @@
 //! Scene fuzzing (issue 7, docs/reliability.md): random scene files through the parser,
 //! the validator, the resolver and a few solver steps. Whatever the input, powder must not
-//! panic, and every rejection must be one line that names the key it is about.
+//! panic, and every rejection must be one line that names the key it is about: the key the
+//! generator broke (the path it mutated, as messages write it: `fluid[0].min[1]`), a key
+//! holding it, or the section it conflicts with (`names_key`, `names_broken`).
 //!
-//! Three generators, each with a fixed case budget (proptest, deterministic seed per run
-//! from proptest's default; failures are shrunk to a minimal scene and printed):
+//! Four generators, each with a fixed case budget and a fixed seed (`SEED`: the same cases
+//! on every run, so the stage counts printed are comparable from run to run and a failure
+//! comes back; failures are shrunk to a minimal scene and printed):
 //! - mutations of every bundled scene: one to three keys set to NaN, infinities, negative,
 //!   zero, huge or tiny numbers, wrong types, empty arrays, or removed, or an unknown key
 //!   added;
+//! - scalings of every bundled scene: one to three numbers multiplied by up to 10^±4
+//!   (extreme but often valid scenes, for the resolver and the solver);
 //! - random documents built from the scene vocabulary (right keys, random values);
 //! - random text (parser robustness).
 //!
-//! Accepted scenes small enough (up to 6000 particles) are resolved and stepped three
-//! times on the CPU reference, so extreme but valid values reach the solver too; it may
-//! report divergence, it may not panic.
+//! Accepted scenes small enough (up to 10000 particles, walls included) are resolved and
+//! stepped three times on the CPU reference, so extreme but valid values reach the solver
+//! too; it may report divergence, it may not panic.
 
 use powder::scene::{self, resolve::Overrides};
 use powder::solver::{Backend, cpu::CpuSolver};
 use proptest::prelude::*;
+use proptest::test_runner::{RngAlgorithm, RngSeed};
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 use std::path::Path;
 use toml::{Table, Value};
 
-/// Every bundled scene, with its resolution made small so a case stays quick.
-fn bases() -> Vec<Table> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut files: Vec<_> = std::fs::read_dir(root.join("examples"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    files.push(root.join("tests/data/tiny_dam_break.toml"));
-    files.sort();
-    files
-        .iter()
-        .map(|f| {
-            let t: Table = toml::from_str(&std::fs::read_to_string(f).unwrap()).unwrap();
-            // The coarsest of these resolutions that the scene accepts (a thin periodic slab
-            // needs enough layers) and that is small enough to step here.
-            let with = |n: i64| {
-                let mut t = t.clone();
-                let mut r = Table::new();
-                r.insert("particles".into(), Value::Integer(n));
-                t.insert("resolution".into(), Value::Table(r));
-                t
-            };
-            let fits = |t: &Table| {
-                let s = scene::parse(&toml::to_string(t).unwrap(), "base").unwrap();
-                scene::resolve::plan(&s, &Overrides::default()).is_ok_and(|p| p.fluid + p.wall <= STEP_LIMIT)
-            };
-            [300, 1000, 2000].into_iter().map(with).find(fits).unwrap_or_else(|| with(300))
-        })
-        .collect()
+/// Every bundled scene at the coarsest of a few resolutions that it accepts as it is,
+/// loaded the way `pipeline` loads a case (a thin periodic slab needs enough layers across
+/// for two kernel supports): one small enough is stepped, a larger one is still validated
+/// and planned. A base refused at every resolution fails here, since its mutations would all
+/// end at that one refusal (five of them did, at a 300-particle fallback, before this was
+/// checked). Computed once.
+fn bases() -> &'static [Table] {
+    static BASES: OnceLock<Vec<Table>> = OnceLock::new();
+    BASES.get_or_init(|| {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut files: Vec<_> = std::fs::read_dir(root.join("examples"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .collect();
+        files.push(root.join("tests/data/tiny_dam_break.toml"));
+        files.sort();
+        let mut sizes = Vec::new();
+        let bases = files
+            .iter()
+            .map(|f| {
+                let t: Table = toml::from_str(&std::fs::read_to_string(f).unwrap()).unwrap();
+                let with = |n: i64| {
+                    let mut t = t.clone();
+                    let mut r = Table::new();
+                    r.insert("particles".into(), Value::Integer(n));
+                    t.insert("resolution".into(), Value::Table(r));
+                    t
+                };
+                let plan = |t: &Table| {
+                    let path = scene_dir().join("base.toml");
+                    std::fs::write(&path, toml::to_string(t).unwrap()).unwrap();
+                    let s = scene::load(&path).map_err(|e| e.to_string())?.scene;
+                    scene::resolve::plan(&s, &Overrides::default()).map(|p| p.fluid + p.wall).map_err(|e| e.to_string())
+                };
+                let mut refused = String::new();
+                for n in [300, 1000, 2000, 4000, 8000, 16000, 32000] {
+                    match plan(&with(n)) {
+                        Ok(total) => {
+                            sizes.push(format!("{} {total}", f.file_stem().unwrap().to_string_lossy()));
+                            return with(n);
+                        }
+                        Err(e) => refused = e,
+                    }
+                }
+                panic!("{}: refused unmutated at every resolution tried, up to 32000 particles: {refused}", f.display())
+            })
+            .collect();
+        eprintln!("bases, particles with walls (stepped up to {STEP_LIMIT}): {}", sizes.join(", "));
+        bases
+    })
 }
 
 #[derive(Clone, Debug)]
@@ -133,6 +161,7 @@ fn replacement(i: usize, old: &Value) -> Option<Value> {
 }
 
 /// Applies mutation `(path index, kind)` to `doc`; kind 24 adds an unknown key instead.
+/// `touched` gets the path of the key it broke, as messages write it (`dotted`).
 fn mutate(doc: &mut Value, (which, kind): (usize, usize), touched: &mut Vec<String>) {
     let mut all = Vec::new();
     paths(doc, &mut Vec::new(), &mut all);
@@ -140,21 +169,24 @@ fn mutate(doc: &mut Value, (which, kind): (usize, usize), touched: &mut Vec<Stri
         return;
     }
     let path = all[which % all.len()].clone();
-    for s in &path {
-        if let Seg::Key(k) = s {
-            touched.push(k.clone());
-        }
-    }
     if kind % 25 == 24 {
-        if let Some(Value::Table(t)) = get_mut(doc, &path[..path.len() - 1]) {
+        let parent = &path[..path.len() - 1];
+        if let Some(Value::Table(t)) = get_mut(doc, parent) {
             t.insert("not_a_key".into(), Value::Integer(1));
-            touched.push("not_a_key".into());
+            let mut added = parent.to_vec();
+            added.push(Seg::Key("not_a_key".into()));
+            touched.push(dotted(&added));
         }
         return;
     }
     let Some((last, parent)) = path.split_last() else { return };
     let old = get_mut(doc, &path).cloned().unwrap_or(Value::Integer(0));
-    match (replacement(kind, &old), get_mut(doc, parent), last) {
+    let new = replacement(kind, &old);
+    // An element removed from an array moves the ones after it: the array is what broke
+    // (`fluid[0].max[2]` is reported when `fluid[0].max[0]` goes).
+    let removed_element = new.is_none() && matches!(last, Seg::Index(_));
+    touched.push(dotted(if removed_element { parent } else { &path }));
+    match (new, get_mut(doc, parent), last) {
         (Some(v), Some(p), _) => {
             if let Some(slot) = get_mut(p, std::slice::from_ref(last)) {
                 *slot = v;
@@ -170,8 +202,83 @@ fn mutate(doc: &mut Value, (which, kind): (usize, usize), touched: &mut Vec<Stri
     }
 }
 
-/// Names a rejection may use for a key: the touched keys, every scene section, and the
-/// keys of the bundled scenes (a consequence may be reported on the key it conflicts with).
+/// A path as powder's messages write a key: `fluid[0].min[1]`, `walls.plane[0].normal`.
+fn dotted(path: &[Seg]) -> String {
+    let mut s = String::new();
+    for seg in path {
+        match seg {
+            Seg::Key(k) if s.is_empty() => s.push_str(k),
+            Seg::Key(k) => {
+                s.push('.');
+                s.push_str(k);
+            }
+            Seg::Index(i) => s.push_str(&format!("[{i}]")),
+        }
+    }
+    s
+}
+
+/// Whether `msg` names the key at `path` (dotted), as a whole word: the path itself (or a
+/// part of it: `fluid[0].velocity[2]` for `fluid[0].velocity`), a key that holds it named as
+/// itself (`fluid[0].min` for `fluid[0].min[1]`, `fluid[0]` for `fluid[0].min`, the section
+/// for a consequence reported on the key it conflicts with: `fluid[0] spans ..., outside
+/// the domain` for `domain.max[0]`), either as the TOML parser spells a key in an array of
+/// tables (`fluid.max` for `fluid[0].max`), or its last key in backticks, the way the parser
+/// names a field (`unknown field `not_a_key``, `missing field `density``). A sibling key
+/// (`fluid[0].max` for `fluid[0].min`, `domain.min` for `domain.max`) does not count.
+fn names_key(msg: &str, path: &str) -> bool {
+    // `k` named in `msg` and followed by none of `more` (a longer key would go on with them).
+    let named = |k: &str, more: &[char]| {
+        !k.is_empty()
+            && msg.match_indices(k).any(|(at, _)| {
+                let before = msg[..at].chars().next_back();
+                let after = msg[at + k.len()..].chars().next();
+                !before.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == '.')
+                    && !after.is_some_and(|c| c.is_alphanumeric() || c == '_' || more.contains(&c))
+            })
+    };
+    let no_index = |k: &str| {
+        let mut out = String::new();
+        let mut depth = 0;
+        for c in k.chars() {
+            match c {
+                '[' => depth += 1,
+                ']' => depth -= 1,
+                c if depth == 0 => out.push(c),
+                _ => {}
+            }
+        }
+        out
+    };
+    let holders: Vec<&str> = path.char_indices().filter(|&(_, c)| c == '.' || c == '[').map(|(at, _)| &path[..at]).collect();
+    let leaf = no_index(path);
+    let leaf = leaf.rsplit('.').next().unwrap_or("");
+    named(path, &[])
+        || named(&no_index(path), &[])
+        || holders.iter().any(|h| named(h, &['.', '[']) || named(&no_index(h), &['.', '[']))
+        || msg.contains(&format!("`{leaf}`"))
+}
+
+/// The keys the particle spacing and the kernel support are derived from
+/// (src/scene/resolve/lattice.rs). A conflict of the derived spacing is reported where it
+/// shows, with the spacing: on `domain` (a periodic axis shorter than two supports, a
+/// neighbour grid too large), `resolution` (too many particles) or `fluid` (blocks that hold
+/// none). Such a message is about the broken key when that key is one of these.
+const SPACING_FROM: [&str; 7] =
+    ["domain", "resolution", "fluid", "release", "numerics.smoothing_ratio", "numerics.kernel", "mixture.ambient_air"];
+
+/// Whether the rejection `msg` names one of the `touched` keys (`names_key`), or is a
+/// conflict of the spacing derived from one of them (`SPACING_FROM`).
+fn names_broken(msg: &str, touched: &[String]) -> bool {
+    let within = |k: &str, from: &str| {
+        k.strip_prefix(from).is_some_and(|rest| rest.is_empty() || rest.starts_with(['.', '[']))
+    };
+    touched.iter().any(|k| names_key(msg, k))
+        || (msg.contains(" at spacing ") && touched.iter().any(|k| SPACING_FROM.iter().any(|f| within(k, f))))
+}
+
+/// Names of the keys in the scene vocabulary: every scene section and the keys of the
+/// bundled scenes, for the random documents to draw keys from.
 fn vocabulary() -> Vec<String> {
     let mut v: Vec<String> = ["name", "domain", "gravity", "material", "mixture", "fluid", "walls", "resolution", "numerics", "output"]
         .iter()
@@ -179,7 +286,7 @@ fn vocabulary() -> Vec<String> {
         .collect();
     for b in bases() {
         let mut all = Vec::new();
-        paths(&Value::Table(b), &mut Vec::new(), &mut all);
+        paths(&Value::Table(b.clone()), &mut Vec::new(), &mut all);
         for p in all {
             if let Some(Seg::Key(k)) = p.last() {
                 v.push(k.clone());
@@ -195,14 +302,18 @@ fn vocabulary() -> Vec<String> {
 /// the resolver, accepted but too large to step here, stepped on the CPU].
 static STAGES: [AtomicUsize; 5] = [const { AtomicUsize::new(0) }; 5];
 
-/// Scenes up to this many particles are resolved and stepped.
-const STEP_LIMIT: u64 = 6000;
+/// Scenes up to this many particles (fluid and wall) are resolved and stepped: 13 of the 17
+/// bases at their coarsest accepted resolution, the 3-D dam break, the lock exchange (a
+/// mixture) and the thesis scenes among them (at 6000 those three were only planned; the
+/// test takes about 18 s instead of 6 s on 2 cores). The alpine gully, inclined slide,
+/// parabolic slope and powder cloud are larger and are validated and planned only.
+const STEP_LIMIT: u64 = 10000;
 
 /// A directory holding the bundled scenes' terrains and release outlines, where each case
 /// is written as a scene file and loaded the way `powder simulate` loads it (so the
 /// terrain, release and reference rules are fuzzed too).
 fn scene_dir() -> &'static Path {
-    static DIR: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
+    static DIR: OnceLock<tempfile::TempDir> = OnceLock::new();
     DIR.get_or_init(|| {
         let dir = tempfile::tempdir().unwrap();
         let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/terrain");
@@ -253,9 +364,9 @@ fn pipeline(text: &str, stages: Option<&[AtomicUsize; 5]>) -> Result<(), String>
     Ok(())
 }
 
-/// Runs `text` through the pipeline and checks the contract; `touched` are the keys the
-/// generator changed.
-fn check(text: &str, touched: &[String], vocab: &[String], stages: Option<&[AtomicUsize; 5]>) -> Result<(), TestCaseError> {
+/// Runs `text` through the pipeline and checks the contract; `touched` are the paths of
+/// the keys the generator broke (`dotted`), one of which a rejection must name.
+fn check(text: &str, touched: &[String], stages: Option<&[AtomicUsize; 5]>) -> Result<(), TestCaseError> {
     let out = catch_unwind(AssertUnwindSafe(|| pipeline(text, stages)));
     let Ok(result) = out else {
         return Err(TestCaseError::fail(format!("panic on this scene:\n{text}")));
@@ -263,17 +374,31 @@ fn check(text: &str, touched: &[String], vocab: &[String], stages: Option<&[Atom
     if let Err(msg) = result {
         prop_assert!(!msg.contains('\n'), "rejection is not one line: {msg:?}\n{text}");
         prop_assert!(msg.starts_with("fuzz.toml") || msg.contains("--"), "rejection does not name the file: {msg}");
-        let names = |k: &String| msg.contains(k.as_str());
         prop_assert!(
-            touched.iter().any(names) || vocab.iter().any(|k| k.len() > 2 && msg.contains(k.as_str())),
-            "rejection names no key: {msg}\n{text}"
+            names_broken(&msg, touched),
+            "rejection names none of the keys broken, {touched:?}: {msg}\n{text}"
         );
     }
     Ok(())
 }
 
-fn config(cases: u32) -> ProptestConfig {
-    ProptestConfig { cases, failure_persistence: None, ..ProptestConfig::default() }
+/// The seed of every generator (each adds its own offset). proptest's default seed is drawn
+/// at random per run, so the cases, and with them the stage counts below, changed from run
+/// to run and a failure seen once might not come back; with this one a run is the same
+/// cases every time. To explore other cases, change it (PROPTEST_RNG_SEED does not apply:
+/// the seed is set here).
+const SEED: u64 = 0x706f_7764_6572; // "powder"
+
+/// `cases` cases from seed `SEED + offset`, ChaCha (the algorithm named, so that
+/// PROPTEST_RNG_ALGORITHM cannot change the cases), no failure files.
+fn config(cases: u32, offset: u64) -> ProptestConfig {
+    ProptestConfig {
+        cases,
+        failure_persistence: None,
+        rng_algorithm: RngAlgorithm::ChaCha,
+        rng_seed: RngSeed::Fixed(SEED + offset),
+        ..ProptestConfig::default()
+    }
 }
 
 const MUTATION_CASES: u32 = 4000;
@@ -295,7 +420,7 @@ fn mutated_bundled_scenes() {
 }
 
 proptest! {
-    #![proptest_config(config(MUTATION_CASES))]
+    #![proptest_config(config(MUTATION_CASES, 0))]
     fn mutated_bundled_scenes_cases(base in 0usize..64, muts in prop::collection::vec((any::<usize>(), 0usize..25), 1..=3)) {
         let bases = bases();
         let mut doc = Value::Table(bases[base % bases.len()].clone());
@@ -304,7 +429,7 @@ proptest! {
             mutate(&mut doc, m, &mut touched);
         }
         let text = toml::to_string(&doc).unwrap_or_default();
-        check(&text, &touched, &vocabulary(), Some(&STAGES))?;
+        check(&text, &touched, Some(&STAGES))?;
     }
 }
 
@@ -318,7 +443,7 @@ fn scale(doc: &mut Value, which: usize, e: f64, negate: bool, touched: &mut Vec<
         return;
     }
     let path = &numeric[which % numeric.len()];
-    touched.extend(path.iter().filter_map(|s| if let Seg::Key(k) = s { Some(k.clone()) } else { None }));
+    touched.push(dotted(path));
     let k = 10f64.powf(e) * if negate { -1.0 } else { 1.0 };
     match get_mut(doc, path) {
         Some(Value::Float(x)) => *x *= k,
@@ -328,7 +453,7 @@ fn scale(doc: &mut Value, which: usize, e: f64, negate: bool, touched: &mut Vec<
 }
 
 proptest! {
-    #![proptest_config(config(SCALING_CASES))]
+    #![proptest_config(config(SCALING_CASES, 1))]
     fn scaled_bundled_scenes_cases(
         base in 0usize..64,
         muts in prop::collection::vec((any::<usize>(), -4.0f64..4.0, prop::bool::weighted(0.1)), 1..=3),
@@ -340,7 +465,7 @@ proptest! {
             scale(&mut doc, which, e, negate, &mut touched);
         }
         let text = toml::to_string(&doc).unwrap_or_default();
-        check(&text, &touched, &vocabulary(), Some(&STAGES))?;
+        check(&text, &touched, Some(&STAGES))?;
     }
 }
 
@@ -358,7 +483,7 @@ fn any_value() -> impl Strategy<Value = Value> {
 }
 
 proptest! {
-    #![proptest_config(config(600))]
+    #![proptest_config(config(600, 2))]
     #[test]
     fn random_documents_from_the_scene_vocabulary(
         entries in prop::collection::vec((0usize..10, 0usize..200, any_value()), 0..24),
@@ -370,12 +495,12 @@ proptest! {
         let mut touched = Vec::new();
         for (s, k, v) in entries {
             let (section, key) = (sections[s], vocab[k % vocab.len()].clone());
-            touched.push(section.to_string());
-            touched.push(key.clone());
             if section == "name" {
+                touched.push("name".into());
                 doc.insert("name".into(), v);
                 continue;
             }
+            touched.push(if section == "fluid" { format!("fluid[0].{key}") } else { format!("{section}.{key}") });
             let entry = doc.entry(section).or_insert_with(|| {
                 if section == "fluid" { Value::Array(vec![Value::Table(Table::new())]) } else { Value::Table(Table::new()) }
             });
@@ -387,13 +512,16 @@ proptest! {
                 t.insert(key, v);
             }
         }
+        // A section the document lacks is the generator's doing as much as a value it wrote
+        // (`missing field `domain``).
+        touched.extend(sections.iter().filter(|s| !doc.contains_key(**s)).map(|s| s.to_string()));
         let text = toml::to_string(&Value::Table(doc)).unwrap_or_default();
-        check(&text, &touched, &vocab, None)?;
+        check(&text, &touched, None)?;
     }
 }
 
 proptest! {
-    #![proptest_config(config(600))]
+    #![proptest_config(config(600, 3))]
     #[test]
     fn random_text(text in "(\\PC|\n|\\[|\\]|=|\"){0,200}") {
         let out = catch_unwind(|| scene::parse(&text, "fuzz.toml").map(|_| ()).map_err(|e| e.to_string()));

@@ -10,6 +10,9 @@
   foxglove.PointCloud channel, without powder's own decoder;
 - `powder inspect --frame T --out` as .ply, .vtu, .vtp and .csv, each read by an
   independent reader with the right point count and fields.
+
+Every test stops what it starts, failed or not (the receivers are fixtures), and
+conftest.py fails a test that leaves a process running.
 """
 
 import csv
@@ -175,56 +178,110 @@ def free_port():
         return s.getsockname()[1]
 
 
+def rerun_cli():
+    """The `rerun` executable itself. The `rerun` on PATH is a Python wrapper (rerun-sdk's
+    rerun_cli, behind a pyenv shim here) that runs this binary as its child: a signal sent to
+    the wrapper ends the wrapper and orphans the binary (seen after a CI run: both receivers
+    still running, parent 1, still writing the .rrd the test had read). RERUN_CLI_PATH
+    overrides it, as it does for the wrapper."""
+    if "RERUN_CLI_PATH" in os.environ:
+        return os.environ["RERUN_CLI_PATH"]
+    import rerun_cli
+
+    path = Path(rerun_cli.__file__).with_name("rerun")
+    assert path.is_file(), f"rerun-sdk has no rerun binary at {path}: pip install -r tests/python/requirements.txt"
+    return str(path)
+
+
 class Viewer:
-    """`rerun` as a headless gRPC receiver that saves what it gets."""
+    """`rerun` as a headless gRPC receiver that saves what it gets, in a process group of its
+    own so that stopping it reaches everything it started."""
 
     def __init__(self, save_to):
         self.port = free_port()
         self.save_to = save_to
+        self.output = open(save_to.with_suffix(".log"), "w+b")
         self.proc = subprocess.Popen(
-            ["rerun", "--bind", "127.0.0.1", "--port", str(self.port), "--save", str(save_to)],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+            [rerun_cli(), "--bind", "127.0.0.1", "--port", str(self.port), "--save", str(save_to)],
+            stdout=self.output, stderr=subprocess.STDOUT, start_new_session=True)
+        self.stopped = False
+
+    def wait_listening(self):
         deadline = time.time() + 60
         while time.time() < deadline:
             try:
                 socket.create_connection(("127.0.0.1", self.port), timeout=1).close()
                 return
             except OSError:
-                assert self.proc.poll() is None, self.proc.stdout.read()
+                assert self.proc.poll() is None, f"the rerun receiver exited: {self.said()}"
                 time.sleep(0.2)
-        raise AssertionError("the rerun viewer did not start listening")
+        raise AssertionError(f"the rerun receiver did not start listening: {self.said()}")
+
+    def said(self):
+        self.output.flush()
+        self.output.seek(0)
+        return self.output.read().decode(errors="replace")[-2000:]
 
     @property
     def url(self):
         return f"rerun+http://127.0.0.1:{self.port}/proxy"
 
+    def wait_for_recording(self, frames, diags, timeout=60):
+        """Waits until the saved .rrd passes check_recording. The receiver writes what it got
+        a little after the sender has returned, and no signal makes it flush first (SIGTERM
+        and SIGINT both end it at once, 0.36.3: exit -15 / -2, the file as it was), so the
+        file is polled; after `timeout` s the last try's failure is the test's."""
+        deadline = time.time() + timeout
+        while True:
+            try:
+                rows, schema = read_rrd(self.save_to)
+                check_recording(rows, schema, frames, diags)
+                return
+            except Exception:
+                if time.time() > deadline:
+                    raise
+                time.sleep(0.5)
+
     def stop(self):
-        # SIGTERM: the receiver flushes its .rrd (SIGINT does not, seen with 0.36.3).
-        self.proc.send_signal(signal.SIGTERM)
-        self.proc.wait(timeout=60)
+        """SIGTERM to the group, SIGKILL if it has not ended within 60 s. Safe to call twice."""
+        if self.stopped:
+            return
+        self.stopped = True
+        try:
+            os.killpg(self.proc.pid, signal.SIGTERM)
+            self.proc.wait(timeout=60)
+        except ProcessLookupError:
+            pass
+        except subprocess.TimeoutExpired:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait(timeout=60)
+            raise AssertionError(f"the rerun receiver ignored SIGTERM for 60 s: {self.said()}")
+        finally:
+            self.output.close()
 
 
-def test_replay_connect_to_a_real_viewer(run_log, tmp_path):
-    frames, diags = mcap_contents(run_log)
+@pytest.fixture
+def viewer(tmp_path):
+    """A receiver saving to tmp_path/recv.rrd, stopped at teardown whatever the test did."""
     v = Viewer(tmp_path / "recv.rrd")
     try:
-        powder("replay", run_log, "--connect", v.url, "--speed", "max")
+        v.wait_listening()
+        yield v
     finally:
         v.stop()
-    rows, schema = read_rrd(tmp_path / "recv.rrd")
-    check_recording(rows, schema, frames, diags)
 
 
-def test_simulate_streams_live_to_a_real_viewer(tmp_path):
-    v = Viewer(tmp_path / "live.rrd")
+def test_replay_connect_to_a_real_viewer(run_log, viewer):
+    frames, diags = mcap_contents(run_log)
+    powder("replay", run_log, "--connect", viewer.url, "--speed", "max")
+    viewer.wait_for_recording(frames, diags)
+
+
+def test_simulate_streams_live_to_a_real_viewer(viewer, tmp_path):
     log = tmp_path / "live.mcap"
-    try:
-        powder("simulate", SCENE, "-o", log, "--rerun", v.url, *SIM)
-    finally:
-        v.stop()
+    powder("simulate", SCENE, "-o", log, "--rerun", viewer.url, *SIM)
     frames, diags = mcap_contents(log)
-    rows, schema = read_rrd(tmp_path / "live.rrd")
-    check_recording(rows, schema, frames, diags)
+    viewer.wait_for_recording(frames, diags)
 
 
 def test_connect_without_a_viewer_is_one_line(run_log):
@@ -238,7 +295,7 @@ def test_connect_without_a_viewer_is_one_line(run_log):
 def test_foxglove_point_cloud_opens_in_rerun_without_powder(run_log, tmp_path):
     frames, _ = mcap_contents(run_log)
     rrd = tmp_path / "fox.rrd"
-    subprocess.run(["rerun", "mcap", "convert", str(run_log), "-o", str(rrd)], check=True,
+    subprocess.run([rerun_cli(), "mcap", "convert", str(run_log), "-o", str(rrd)], check=True,
                    capture_output=True, timeout=300)
     import rerun as rr
 
