@@ -1,7 +1,10 @@
 // Fluid accelerations (mirrors src/solver/cpu/forces.rs): the pressure force
 // (pressure_pair.wgsl: Hu & Adams 2006, or the variational form), Morris laminar viscosity,
-// optional Monaghan artificial viscosity or Riemann dissipation, gravity. Walls take part
-// with their pressure and volume (wall_pressure.wgsl) and, for no-slip, ghost velocity.
+// optional Monaghan artificial viscosity or Riemann dissipation, gravity (the buoyant weight
+// when pressures are measured from the ambient's, reference_pressure). Walls take part
+// with their pressure and volume (wall_pressure.wgsl) and, for no-slip, ghost velocity;
+// the Riemann dissipation against a wall sees only the approach along its normal
+// (wall_normal).
 // With particle shifting, the shift's sums over the same pairs (shared/shifting.wgsl).
 
 #import common
@@ -65,6 +68,27 @@ fn pair_force(dw: f32, d: vec3<f32>, r: f32, a: Side, b: Side, viscous: bool) ->
     return f;
 }
 
+// The unit normal of the walls around xi, into the fluid: unit(sum_w -dW/dr e_iw)
+// (mirrors wall_normal in forces.rs); zero without wall neighbours.
+fn wall_normal(xi: vec3<f32>) -> vec3<f32> {
+    let ci = cell_coord(xi);
+    var n = vec3<f32>(0.0);
+    for (var o = first_neighbor_offset(); has_neighbor_offset(o); o = next_neighbor_offset(o)) {
+        let walls = wall_range(neighbor_cell(ci, o));
+        for (var w = walls.x; w < walls.y; w++) {
+            let d = separation(xi, wall_pos[w].xyz);
+            let r2 = dot(d, d);
+            if (r2 < P.support2 && r2 > 0.0) {
+                let r = sqrt(r2);
+                n -= kernel_dw(r) * d / r;
+            }
+        }
+    }
+    let len = length(n);
+    if (len > 0.0) { return n / len; }
+    return n;
+}
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = linear_index(gid, nwg);
@@ -72,8 +96,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let xi = pos[i].xyz;
     let di = dens[i];
     let vi = vel[i];
-    let me = Side(1.0 / di.x, di.y, di.z, vi.xyz, particle_mu(vi.w), sound_speed(vi.w), rest_density(vi.w));
+    let g = gravity_at(clock.t0 + clock.elapsed);
+    let me = Side(1.0 / di.x, di.y, di.z - reference_pressure(g, xi), vi.xyz, particle_mu(vi.w), sound_speed(vi.w), rest_density(vi.w));
     let wall_viscous = P.no_slip != 0u;
+    // The Riemann dissipation needs the walls' normal before the walk: a walk of its own.
+    var normal = vec3<f32>(0.0);
+    if (P.riemann != 0u) { normal = wall_normal(xi); }
     let ci = cell_coord(xi);
     var f = vec3<f32>(0.0);
     let shifting = P.shifting != 0u;
@@ -90,7 +118,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let dj = dens[j];
                 let vj = vel[j];
                 let dw = kernel_dw(r);
-                let other = Side(1.0 / dj.x, dj.y, dj.z, vj.xyz, particle_mu(vj.w), sound_speed(vj.w), rest_density(vj.w));
+                let p_j = dj.z - reference_pressure(g, pos[j].xyz);
+                let other = Side(1.0 / dj.x, dj.y, p_j, vj.xyz, particle_mu(vj.w), sound_speed(vj.w), rest_density(vj.w));
                 f += pair_force(dw, d, r, me, other, true);
                 if (P.riemann != 0u && r > 0.0) {
                     f += riemann_pair(dw, d / r, me.u - other.u, me, other);
@@ -109,11 +138,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let r = sqrt(r2);
                 let s = wall[w];
                 let dw = kernel_dw(r);
-                let other = Side(s.rho.z, s.rho.x, s.vel_p.w, s.vel_p.xyz, me.mu, me.c, me.rest);
+                let p_w = s.vel_p.w - reference_pressure(g, wall_pos[w].xyz);
+                let other = Side(s.rho.z, s.rho.x, p_w, s.vel_p.xyz, me.mu, me.c, me.rest);
                 f += pair_force(dw, d, r, me, other, wall_viscous);
-                // The wall stands still (its ghost velocity is for the viscous term only).
+                // The wall stands still (its ghost velocity is for the viscous term only); the
+                // pair acts along the walls' normal, e_n = (e . n) n (forces.rs).
                 if (P.riemann != 0u && r > 0.0) {
-                    f += riemann_pair(dw, d / r, me.u, me, other);
+                    f += riemann_pair(dw, dot(d / r, normal) * normal, me.u, me, other);
                 }
                 if (shifting && r > 0.0) {
                     shifting_pair(&sums, kernel_w(r) * P.inv_w_dx, other.v, dw, d / r, false, 0.0, vec3<f32>(0.0));
@@ -128,5 +159,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     // Forces act at the end of the step: batch start + time advanced so far.
     // (w: d phi/dt, written by fick_mixing.wgsl when the scene mixes.)
-    acc[i] = vec4<f32>(f / particle_mass(vi.w) + gravity_at(clock.t0 + clock.elapsed), 0.0);
+    let m = particle_mass(vi.w);
+    acc[i] = vec4<f32>(f / m + g * buoyant_share(me.v, m), 0.0);
 }

@@ -13,6 +13,7 @@
 @group(0) @binding(5) var<storage, read> ids: array<u32>;
 @group(0) @binding(6) var<storage, read_write> partials: array<Partial>;
 @group(0) @binding(7) var<storage, read> wall: array<WallState>;
+@group(0) @binding(8) var<storage, read> wall_pos: array<vec4<f32>>;
 
 var<workgroup> sh: array<Partial, 256>;
 
@@ -42,6 +43,8 @@ fn main(
         me.kinetic = 0.5 * m * v2;
         me.potential = -m * dot(P.gravity.xyz, x);
         me.internal = tait_energy(m, rho, rest_density(phi), P.clamp_negative != 0u) * P.pressure_scale;
+        // The ambient reference pressure's share of what the scheme conserves (reduce.rs).
+        me.internal += reference_pressure(P.gravity.xyz, x) / di.x * P.pressure_scale;
         me.compression_sum = compression;
         me.compression_max = compression;
         me.speed_max = speed;
@@ -86,7 +89,9 @@ fn main(
         let stride = ((P.n_fluid + RG - 1u) / RG) * RG;
         for (var k = i; k < P.n_wall; k += stride) {
             let s = wall[k].rho;
-            me.internal += tait_energy(particle_mass(s.y), s.x, rest_density(s.y), true) * P.pressure_scale;
+            let mw = particle_mass(s.y);
+            me.internal += tait_energy(mw, s.x, rest_density(s.y), true) * P.pressure_scale;
+            me.internal += reference_pressure(P.gravity.xyz, wall_pos[k].xyz) * mw / s.x * P.pressure_scale;
         }
     }
     sh[t] = me;

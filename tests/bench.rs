@@ -27,11 +27,12 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
     let dir = tempfile::tempdir().unwrap();
     let v = bench(dir.path(), &["validation", "--backend", "cpu"]);
     // dam-break: 2 resolutions + 5 variants (thesis is CPU only); dimensions: 2-D and
-    // slab at one resolution; hydrostatic 2 + 1; diffusion 2 + 1.
+    // slab at one resolution; hydrostatic 2 + 1; diffusion 2 + 1; gravity-current 2 + 3.
     assert_eq!(rows(&v, "dam-break").len(), 7);
     assert_eq!(rows(&v, "dimensions").len(), 2);
     assert_eq!(rows(&v, "hydrostatic").len(), 3);
     assert_eq!(rows(&v, "diffusion").len(), 3);
+    assert_eq!(rows(&v, "gravity-current").len(), 5);
     for r in v.as_array().unwrap() {
         for k in ["error", "wall_seconds", "particle_steps_per_second", "bytes_per_particle", "readback_share", "write_share"] {
             let x = r[k].as_f64().unwrap_or(f64::NAN);
@@ -53,17 +54,27 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
     let d = rows(&v, "diffusion");
     let base: Vec<f64> = d.iter().filter(|r| r["variant"] == "base").map(|r| r["error"].as_f64().unwrap()).collect();
     assert!(base[1] < base[0], "diffusion error falls with resolution: {base:?}");
+    // The gravity current's error is |Fr/0.5 - 1|: a front that moved and is not faster
+    // than Benjamin allows by half (at H/8 and T = 1.5 the fit is rough).
+    for r in rows(&v, "gravity-current") {
+        let e = r["error"].as_f64().unwrap();
+        assert!(e < 0.5, "gravity-current {}: Froude error {e}", r["variant"]);
+    }
+    let gc: Vec<&str> = rows(&v, "gravity-current").iter().map(|r| r["variant"].as_str().unwrap()).collect();
+    for want in ["base", "no-reference", "adami", "artificial-viscosity"] {
+        assert!(gc.contains(&want), "{want} missing from {gc:?}");
+    }
     let md = std::fs::read_to_string(dir.path().join("out/bench.md")).unwrap();
     assert!(md.contains("| variant | backend | n |") && md.contains("observed convergence order"));
     assert!(md.contains("2-D against the periodic slab") && md.contains("| cpu | 8 | 8.0 |"), "the 2-D/slab ratios: {md}");
-    for s in ["dam-break", "dimensions", "hydrostatic", "diffusion"] {
+    for s in ["dam-break", "dimensions", "hydrostatic", "diffusion", "gravity-current"] {
         for p in ["pareto", "convergence"] {
             let f = dir.path().join(format!("out/{s}-{p}.png"));
             assert!(std::fs::metadata(&f).map(|m| m.len() > 1000).unwrap_or(false), "{} written", f.display());
         }
     }
     let csv = std::fs::read_to_string(dir.path().join("out/bench.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 15);
+    assert_eq!(csv.lines().count(), 1 + 20);
 }
 
 #[test]

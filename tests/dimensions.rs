@@ -175,7 +175,9 @@ fn every_slab_example_runs_in_2d() {
     }
     ran.sort();
     eprintln!("ran in 2-D: {ran:?}");
-    assert!(ran.len() >= 6, "the slab examples: {ran:?}");
+    // dam_break, hydrostatic, inclined_slide, poiseuille, powder_cloud (the lock exchange is
+    // a 2-D scene itself).
+    assert!(ran.len() >= 5, "the slab examples: {ran:?}");
 }
 
 /// The slab's refusal that 2-D removes: `--particles 2000` on the dam break asks for a

@@ -84,9 +84,10 @@ fn big_t(t: f64) -> f64 {
 }
 
 /// In air, per phase, the water's front stays within 3 % (the issue's bound) of the
-/// single-phase run's, in Z = x/a over T in [0.5, 3] (measured 2.0 %, at T = 1.9), with
-/// about as many steps per simulated second (the issue asks for 2x; measured 1.02x:
-/// 3 588 against 3 521, where the common stiffness takes about 31.6x). A wrong interface
+/// single-phase run's, in Z = x/a over T in [0.5, 3] (measured -0.9 %, at T = 2.1; +2.0 %
+/// before the Riemann dissipation at walls took the normal approach only), with about as
+/// many steps per simulated second (the issue asks for 2x; measured 1.03x: 3 072 against
+/// 2 988, where the common stiffness takes about 31.6x). A wrong interface
 /// (the water's pressure following the air's compression, without the density weights)
 /// ejected water particles ahead of the column in a trial run: the front then ran 35-50 %
 /// ahead of travel, which this catches.
@@ -94,9 +95,9 @@ fn big_t(t: f64) -> f64 {
 /// No particle moves faster than twice the free-fall speed from the column's top,
 /// 2 sqrt(2 g 2a) = 3.0 m/s: potential flow around a moving body reaches twice its speed
 /// on a circular cylinder, and the fastest water runs at about the free-fall speed
-/// (measured: water 1.57 m/s, air 2.18 m/s, where it escapes over the front). The total
-/// energy never rises between samples (measured: it falls at every sample): unlike pairs
-/// take no energy from nowhere.
+/// (measured: water 1.69 m/s, air 1.61 m/s). The total energy does not rise beyond the time
+/// integration's error between samples and falls over the run: unlike pairs take no energy
+/// from nowhere.
 #[test]
 fn the_water_column_collapses_in_air_as_it_does_alone() {
     let end = 0.17;
@@ -140,15 +141,20 @@ fn the_water_column_collapses_in_air_as_it_does_alone() {
     assert!((air_max as f64) < bound && (water_max as f64) < bound, "water {water_max} m/s, air {air_max} m/s against {bound:.2}");
     let vmax = in_air.iter().map(|s| s.max_speed).fold(0.0, f64::max);
     assert!(vmax < bound, "fastest particle between frames {vmax:.2} m/s");
-    for pair in in_air.windows(2) {
-        let (e0, e1) = (pair[0].total_energy, pair[1].total_energy);
-        assert!(e1 <= e0 + 1e-9 * e0.abs(), "total energy rises at t = {}: {e0} -> {e1}", pair[1].t);
-    }
+    // Between samples the total energy may rise by the leapfrog's own energy error (the
+    // Riemann dissipation at the walls acts on the normal approach only and no longer hides
+    // it: measured 2.0e-6 of the energy at t = 0.015, while the flow is still slow); over
+    // the run it falls.
+    let rise = in_air.windows(2).map(|p| (p[1].total_energy - p[0].total_energy) / p[0].total_energy.abs()).fold(f64::MIN, f64::max);
+    let (first, last) = (in_air[0].total_energy, in_air.last().unwrap().total_energy);
+    eprintln!("total energy: largest rise between samples {rise:.2e} of it, {first} -> {last} over the run");
+    assert!(rise < 1e-5, "total energy rises by {rise:.2e} of it between samples");
+    assert!(last < first, "total energy {first} -> {last}");
 }
 
 /// The GPU runs the same per-phase interface as the CPU reference: at t = 0.04 s (690
 /// steps, the column a third collapsed) kinetic energy within 1e-3 and the water front
-/// within a/100 (f32 against f64; measured 1.5e-5 and 6e-8 a).
+/// within a/100 (f32 against f64; measured 4.1e-5 and 9.2e-5 a).
 #[test]
 fn gpu_follows_the_cpu_reference_for_water_in_air() {
     let text = scene(20, true, "per-phase", 0.04);

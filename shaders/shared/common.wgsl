@@ -65,8 +65,8 @@ struct Params {
     shift_scale: f32, // cfl (2h)^2 / c0: the shift's D per unit of the largest speed
     shift_cap: f32,   // the largest shift of one step [m]
     per_phase: u32,   // 1: each particle's own Tait stiffness rest c0^2 / gamma (numerics.stiffness)
-    _pad0: u32,       // to a multiple of 16 bytes
-    _pad1: u32,
+    reference_density: f32, // rho of the ambient whose hydrostatic pressure the force leaves out; 0: none
+    _pad1: u32,       // to a multiple of 16 bytes
     _pad2: u32,
 }
 
@@ -110,6 +110,21 @@ fn gravity_at(t: f32) -> vec3<f32> {
     if (P.gravity_ramp <= 0.0 || t >= P.gravity_ramp) { return P.gravity.xyz; }
     let s = max(t / P.gravity_ramp, 0.0);
     return P.gravity.xyz * (0.5 * (1.0 - cos(3.14159265358979 * s)));
+}
+
+// The ambient's hydrostatic pressure at x under gravity g, measured from the domain corner
+// highest against gravity, which the pressure force leaves out with
+// numerics.reference_pressure = "ambient"; 0 otherwise (Params::reference_pressure).
+fn reference_pressure(g: vec3<f32>, x: vec3<f32>) -> f32 {
+    if (P.reference_density == 0.0) { return 0.0; }
+    let top = select(P.domain_min.xyz, P.domain_max.xyz, g < vec3<f32>(0.0));
+    return P.reference_density * dot(g, x - top);
+}
+
+// The share of its weight a particle of volume v and mass m feels: its buoyant weight
+// under the ambient reference pressure (Params::buoyant_share).
+fn buoyant_share(v: f32, m: f32) -> f32 {
+    return 1.0 - P.reference_density * v / m;
 }
 
 // The Tait stiffness of a particle of rest density `rest` (Tait::stiffness): the common

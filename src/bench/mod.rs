@@ -41,7 +41,7 @@ pub enum Backends {
 }
 
 #[derive(clap::Args, Debug)]
-#[command(after_help = "Studies: validation (all), dam-break, dimensions, hydrostatic, diffusion (--list says what \
+#[command(after_help = "Studies: validation (all), dam-break, dimensions, hydrostatic, diffusion, gravity-current (--list says what \
 each varies). Writes OUT/bench.md, OUT/bench.csv, OUT/bench.json and OUT/<study>-pareto.png, \
 OUT/<study>-convergence.png. Timings are this machine's wall clock; compare ratios within one run.")]
 pub struct BenchArgs {
@@ -134,6 +134,10 @@ fn run_case(case: &Case, log_path: &Path) -> Result<RunResult> {
             Some(f) => reference::diffusion_error(f, kappa, period),
             None => f64::NAN,
         },
+        Metric::GravityCurrentFroude { depth, reduced_gravity } => {
+            let fr = reference::lock_exchange_froude(&reader.diagnostics()?, depth, reduced_gravity);
+            (fr / 0.5 - 1.0).abs()
+        }
     };
     let p = &res.params;
     let particles = res.fluid_particles + res.wall_particles;

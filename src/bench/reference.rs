@@ -149,3 +149,26 @@ mod tests {
         assert!(dam_break_front_error(&diags, a, g) < 5e-3);
     }
 }
+
+/// The lock exchange's front Froude number U / sqrt(g' H): the slope of a least-squares
+/// line through the dense front (`core_front`) over T = t sqrt(g'/H) in [1, 2.5], or in
+/// [T_end/3, T_end] for a run that ends before T = 2.5 (tests/gravity_current.rs fits the
+/// same). NaN without a dense front or with fewer than three samples.
+pub fn lock_exchange_froude(diags: &[Diagnostics], depth: f64, reduced_gravity: f64) -> f64 {
+    let unit = (depth / reduced_gravity).sqrt();
+    let t_end = diags.last().map_or(0.0, |d| d.t / unit);
+    let (t0, t1) = if t_end >= 2.5 { (1.0, 2.5) } else { (t_end / 3.0, t_end) };
+    let pts: Vec<(f64, f64)> = diags
+        .iter()
+        .filter(|d| (t0..=t1).contains(&(d.t / unit)))
+        .filter_map(|d| Some((d.t / unit, d.core_front? / depth)))
+        .collect();
+    if pts.len() < 3 {
+        return f64::NAN;
+    }
+    let n = pts.len() as f64;
+    let (mt, mx) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mt) * (p.1 - mx)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mt) * (p.0 - mt)).sum();
+    sxy / sxx
+}

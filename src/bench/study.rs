@@ -30,6 +30,9 @@ pub enum Metric {
     Hydrostatic,
     /// RMS phi deviation from the erf solution.
     Diffusion { kappa: f64, period: f64 },
+    /// Relative deviation of the lock exchange's front Froude number from Benjamin's 1/2;
+    /// tank depth H [m] and reduced gravity g' [m/s^2].
+    GravityCurrentFroude { depth: f64, reduced_gravity: f64 },
 }
 
 impl Metric {
@@ -38,6 +41,7 @@ impl Metric {
             Metric::DamBreakFront { .. } => "front error vs Martin & Moyce (max rel.)",
             Metric::Hydrostatic => "pressure error vs rho g (H - y) (max, of rho g H)",
             Metric::Diffusion { .. } => "phi error vs erf (rms)",
+            Metric::GravityCurrentFroude { .. } => "front Froude number vs Benjamin's 1/2 (rel.)",
         }
     }
 }
@@ -65,17 +69,19 @@ impl Case {
 }
 
 /// Study names, for `--list` and error messages.
-pub const STUDIES: [(&str, &str); 5] = [
+pub const STUDIES: [(&str, &str); 6] = [
     ("validation", "all of the below"),
     ("dam-break", "Martin & Moyce dam break: resolution, kernel, smoothing ratio, CFL, viscosity, formulation, backend"),
     ("dimensions", "the dam break in 2-D against its 3-D periodic slab (8 layers) at equal in-plane resolution: speed and error"),
     ("hydrostatic", "tank at rest: resolution, CFL, backend"),
     ("diffusion", "Fick mixing of a phi step vs erf: resolution, mixture terms, backend"),
+    ("gravity-current", "2-D lock exchange vs Benjamin's Fr = 1/2: resolution, reference pressure, pressure force, dissipation, backend"),
 ];
 
 const DAM_BREAK: &str = include_str!("../../examples/dam_break.toml");
 const DAM_BREAK_2D: &str = include_str!("../../examples/dam_break_2d.toml");
 const HYDROSTATIC: &str = include_str!("../../examples/hydrostatic.toml");
+const LOCK_EXCHANGE: &str = include_str!("../../examples/lock_exchange.toml");
 
 fn parse(text: &str, name: &str) -> Scene {
     crate::scene::parse(text, name).expect("bundled scenes parse (tests/cli.rs runs them)")
@@ -290,14 +296,58 @@ fn diffusion(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     cases("diffusion", backends, &series, &make, &variants, end, &|_| Metric::Diffusion { kappa, period: 0.4 })
 }
 
+/// The 2-D lock exchange (examples/lock_exchange.toml) at H/n, run to T = t sqrt(g'/H) =
+/// 1.5 (smoke) or 2.6: the front's Froude number against Benjamin's 1/2, and what each of
+/// the scene's numerics is worth at the middle resolution.
+fn gravity_current(size: Size, backends: &[BackendKind]) -> Vec<Case> {
+    use crate::model::{Dissipation, PressureForce, ReferencePressure};
+    let base = parse(LOCK_EXCHANGE, "examples/lock_exchange.toml");
+    let depth = base.domain.max[1] - base.domain.min[1];
+    let m = base.mixture.as_ref().expect("the lock exchange is a mixture");
+    let reduced_gravity = 9.81 * (m.snow_density - m.air_density) / m.snow_density;
+    let make = move |n: u32| {
+        let mut s = base.clone();
+        s.resolution.spacing = Some(depth / n as f64);
+        s.resolution.particles = None;
+        s
+    };
+    let variants: Vec<Variant> = vec![
+        ("no-reference", |s| s.numerics.reference_pressure = ReferencePressure::None, None),
+        ("adami", |s| s.numerics.pressure_force = PressureForce::Adami, None),
+        (
+            "artificial-viscosity",
+            |s| {
+                s.numerics.dissipation = Some(Dissipation::ArtificialViscosity);
+                s.numerics.artificial_viscosity = 0.02;
+            },
+            None,
+        ),
+    ];
+    let t_of = |big_t: f64| big_t * (depth / reduced_gravity).sqrt();
+    let (series, until) = match size {
+        Size::Smoke => (vec![8, 10], t_of(1.5)),
+        Size::Small => (vec![10, 20], t_of(2.6)),
+        Size::Full => (vec![10, 20, 40], t_of(2.6)),
+    };
+    cases("gravity-current", backends, &series, &make, &variants, until, &|_| Metric::GravityCurrentFroude { depth, reduced_gravity })
+}
+
 /// The cases of a study, or `None` for an unknown name.
 pub fn study(name: &str, size: Size, backends: &[BackendKind]) -> Option<Vec<Case>> {
     Some(match name {
-        "validation" => [dam_break(size, backends), dimensions(size, backends), hydrostatic(size, backends), diffusion(size, backends)].concat(),
+        "validation" => [
+            dam_break(size, backends),
+            dimensions(size, backends),
+            hydrostatic(size, backends),
+            diffusion(size, backends),
+            gravity_current(size, backends),
+        ]
+        .concat(),
         "dam-break" => dam_break(size, backends),
         "dimensions" => dimensions(size, backends),
         "hydrostatic" => hydrostatic(size, backends),
         "diffusion" => diffusion(size, backends),
+        "gravity-current" => gravity_current(size, backends),
         _ => return None,
     })
 }

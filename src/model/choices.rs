@@ -102,6 +102,30 @@ impl Stiffness {
     }
 }
 
+/// What pressure the pressure force measures from (`numerics.reference_pressure`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReferencePressure {
+    /// The pressure itself: the force balances the full hydrostatic load.
+    #[default]
+    None,
+    /// The pressure less the hydrostatic pressure of still ambient air,
+    /// p_a(x) = rho- g . (x - x_top) (x_top the domain's highest corner), with each particle
+    /// given its buoyant weight (m - rho- V) g. The same equations for a domain that the
+    /// mixture fills (`mixture.ambient_air`), written so that the pressure force carries
+    /// only the load that drives the flow: summed over a disordered lattice, a pressure p
+    /// pins particle rows to each other and to the walls with a force of order p times the
+    /// kernel-sum error, and the ambient's hydrostatic pressure rho- g H is ten to a hundred
+    /// times the load (rho+ - rho-) g H of a dilute gravity current.
+    Ambient,
+}
+
+impl ReferencePressure {
+    pub fn is_default(&self) -> bool {
+        *self == ReferencePressure::None
+    }
+}
+
 /// SPH smoothing kernel.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]

@@ -96,6 +96,10 @@ pub struct Params {
     /// "per-phase"`), so every phase has the sound speed c0.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub per_phase_stiffness: bool,
+    /// Density of the still ambient whose hydrostatic pressure the pressure force leaves
+    /// out (`numerics.reference_pressure = "ambient"`: rho-) [kg/m^3]; 0: none.
+    #[serde(default, skip_serializing_if = "super::is_zero")]
+    pub reference_density: f64,
     /// Artificial sound speed [m/s].
     pub c0: f64,
     pub gamma: f64,
@@ -174,6 +178,28 @@ impl Params {
         }
         let (a, b) = (self.rest_density(phi_i), self.rest_density(phi_j));
         (a - b).abs() / (a + b)
+    }
+
+    /// The reference pressure at x that the pressure force measures from: the still
+    /// ambient's hydrostatic pressure rho_ref g . (x - x_top), x_top the domain corner
+    /// highest against gravity (so it is 0 there and rises downwards), under
+    /// `numerics.reference_pressure = "ambient"`; 0 otherwise. `gravity` is the field in
+    /// force (the ramp's). Mirrors `reference_pressure` in `shaders/shared/common.wgsl`.
+    pub fn reference_pressure(&self, gravity: [f64; 3], x: [f64; 3]) -> f64 {
+        if self.reference_density == 0.0 {
+            return 0.0;
+        }
+        let top = |a: usize| if gravity[a] < 0.0 { self.domain_max[a] } else { self.domain_min[a] };
+        self.reference_density * (0..3).map(|a| gravity[a] * (x[a] - top(a))).sum::<f64>()
+    }
+
+    /// The share of its weight a fluid particle of mass m and volume V feels: 1, or
+    /// 1 - rho_ref V / m, its buoyant weight, when the pressure force leaves the ambient's
+    /// hydrostatic pressure out ([`Params::reference_pressure`]): Archimedes' upthrust is
+    /// then the exact gradient of what was left out. Mirrors `buoyant_share` in
+    /// `shaders/shared/common.wgsl`.
+    pub fn buoyant_share(&self, volume: f64, mass: f64) -> f64 {
+        1.0 - self.reference_density * volume / mass
     }
 
     /// Length of each axis (the period on periodic axes).

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::model::is_zero;
-pub use crate::model::choices::{Dissipation, Formulation, KernelKind, PressureForce, Shifting, Slip, Stiffness};
+pub use crate::model::choices::{Dissipation, Formulation, KernelKind, PressureForce, ReferencePressure, Shifting, Slip, Stiffness};
 pub use crate::model::mixture::Mixture;
 
 /// A complete scene. See `examples/*.toml` and the README's scene reference.
@@ -449,6 +449,11 @@ pub struct Numerics {
     /// meeting at the impedance-weighted pressure). See README, "One sound speed per phase".
     #[serde(default, skip_serializing_if = "Stiffness::is_default")]
     pub stiffness: Stiffness,
+    /// What the pressure force measures pressure from: `none` (the default: the pressure
+    /// itself) or `ambient` (less the still ambient air's hydrostatic pressure, each particle
+    /// given its buoyant weight; needs `mixture.ambient_air`). See README, "Gravity currents".
+    #[serde(default, skip_serializing_if = "ReferencePressure::is_default")]
+    pub reference_pressure: ReferencePressure,
     /// Speed [m/s] above which the run is declared diverged. Default: c0 (a flow faster
     /// than the artificial sound speed has left the weakly compressible regime); in a
     /// mixture under the common stiffness each particle's own sound speed,
@@ -490,6 +495,7 @@ impl Default for Numerics {
             pressure_force: PressureForce::default(),
             shifting: Shifting::default(),
             stiffness: Stiffness::default(),
+            reference_pressure: ReferencePressure::default(),
             max_speed: None,
         }
     }

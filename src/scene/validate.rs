@@ -280,6 +280,14 @@ pub(super) fn validate(s: &Scene) -> Check {
     if n.stiffness == Stiffness::PerPhase && n.formulation == Formulation::Thesis {
         return Err("numerics.stiffness: the thesis formulation keeps its own equation of state; remove numerics.stiffness or use formulation = \"powder\"".into());
     }
+    if n.reference_pressure == ReferencePressure::Ambient {
+        if n.formulation == Formulation::Thesis {
+            return Err("numerics.reference_pressure: the thesis formulation has no ambient air; remove reference_pressure or use formulation = \"powder\"".into());
+        }
+        if !s.mixture.as_ref().is_some_and(|m| m.ambient_air) {
+            return Err("numerics.reference_pressure = \"ambient\" needs a domain filled with ambient air (a free surface would feel the ambient's pressure); set mixture.ambient_air = true or remove reference_pressure".into());
+        }
+    }
     if let Some(v) = n.max_speed {
         range("numerics.max_speed", v, 0.0, 1.0e6, true, "divergence limit in m/s")?;
     }

@@ -272,6 +272,7 @@ impl ThesisSolver {
             phi: &self.phi,
             wall_rho: &[],
             wall_phi: &[],
+            wall_pos: &[],
         };
         reduce(&self.params, &view, &self.ids, &self.ids)
     }

@@ -46,6 +46,18 @@ pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Param
         Formulation::Thesis => num.time_step.unwrap_or(num.cfl * h / c_max),
     };
     let max_speed = num.max_speed.unwrap_or(c0);
+    let reference_density = match (num.reference_pressure, &mixture) {
+        (crate::model::ReferencePressure::Ambient, Some(m)) => {
+            if let Some(a) = (0..3).find(|&a| d.periodic[a] && g[a] != 0.0) {
+                return Err(Error::input(format!(
+                    "numerics.reference_pressure = \"ambient\" with gravity along the periodic axis {}: the ambient's hydrostatic pressure is not periodic; remove reference_pressure or make that axis walled",
+                    ["x", "y", "z"][a]
+                )));
+            }
+            m.density(0.0)
+        }
+        _ => 0.0,
+    };
     Ok(Params {
         dimensions: dims as u32,
         dx,
@@ -64,6 +76,7 @@ pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Param
         riemann: num.dissipation == Some(crate::model::Dissipation::Riemann),
         shifting: num.shifting == crate::model::Shifting::DeltaPlus,
         per_phase_stiffness: per_phase,
+        reference_density,
         c0,
         gamma: num.eos_exponent,
         clamp_negative_pressure: num.clamp_negative_pressure,

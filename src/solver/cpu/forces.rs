@@ -13,8 +13,12 @@
 //!   particle's own (mixture) viscosity; a wall takes the viscosity of the fluid particle;
 //! - optional artificial viscosity (Monaghan 1992), alpha c0 h, on approaching pairs;
 //! - optional Riemann dissipation (Zhang, Hu & Adams 2017), [`riemann_pair`], on
-//!   approaching pairs, walls included (at their own zero velocity, whatever the slip);
-//! - gravity;
+//!   approaching pairs, walls included (at their own zero velocity, whatever the slip, each
+//!   wall pair taken along the walls' normal, [`wall_normal`]: sliding along a wall is not
+//!   approaching it);
+//! - gravity, or with `numerics.reference_pressure = "ambient"` the buoyant weight
+//!   (m - rho- V) g, the pressures then measured from the ambient's hydrostatic pressure
+//!   ([`Params::reference_pressure`]);
 //! - with `numerics.shifting`, the delta-plus shift direction over the same pairs
 //!   ([`super::shifting`]).
 //!
@@ -78,7 +82,8 @@ pub(super) fn pressure_pair(params: &Params, dw: f64, e: [f64; 3], (vi, rho_i, p
 /// u > 0 (Zhang, Hu & Adams 2017, their beta limiter; c_ij the mean sound speed), 0 for
 /// separating pairs, acting as a pressure: m_i a_i = -(V_i^2 + V_j^2) p_d dW/dr e. It only
 /// resists approach, so it removes kinetic energy and never adds any; it is of order
-/// rho u^2 at low pair Mach numbers, so slow shear keeps its Reynolds number.
+/// rho u^2 at low pair Mach numbers, so slow shear keeps its Reynolds number. For a wall
+/// pair e is the pair's direction projected on the walls' normal (not a unit vector).
 #[inline]
 pub(super) fn riemann_pair(dw: f64, e: [f64; 3], v_ij: [f64; 3], (vi, rho_i, c_i): (f64, f64, f64), (vj, rho_j, c_j): (f64, f64, f64)) -> [f64; 3] {
     let u = -(v_ij[0] * e[0] + v_ij[1] * e[1] + v_ij[2] * e[2]);
@@ -151,6 +156,26 @@ pub fn forces(params: &Params, fluid: &FluidView, wall: &WallView, lists: &Neigh
     }
 }
 
+/// The unit normal of the walls around fluid particle k of a chunk (at `xi`), pointing
+/// into the fluid: unit(sum_w -dW/dr e_iw), a geometric normal independent of the
+/// pressures (as in [`super::basal_friction`]); zero without wall neighbours (in a corner,
+/// the bisector).
+fn wall_normal(search: &Search, xi: [f64; 3], wall: &WallView, wl: &super::neighbors::Pairs, k: usize) -> [f64; 3] {
+    let mut normal = [0.0; 3];
+    for n in wl.range(k).filter(|&n| wl.r[n] > 0.0) {
+        let d = search.separation(xi, wall.pos[wl.j[n] as usize]);
+        for a in 0..3 {
+            normal[a] -= wl.dw[n] * d[a] / wl.r[n];
+        }
+    }
+    let len = dot(normal, normal).sqrt();
+    if len > 0.0 { normal.map(|c| c / len) } else { normal }
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
 /// The accelerations (and shift directions) of the particles `first..` of one chunk.
 fn forces_chunk(
     params: &Params,
@@ -171,7 +196,7 @@ fn forces_chunk(
         let xi = fluid.pos[i];
         let mu = |k: usize| params.viscosity(fluid.phi[k]) / params.laplacian_factor;
         let mu_i = mu(i);
-        let me = (fluid.volume[i], fluid.rho[i], fluid.p[i], fluid.vel[i], mu_i);
+        let me = (fluid.volume[i], fluid.rho[i], fluid.p[i] - params.reference_pressure(params.gravity, xi), fluid.vel[i], mu_i);
         let mut f = [0.0; 3];
         let (fl, wl) = (&list.fluid, &list.wall);
         let c_i = params.sound_speed(fluid.phi[i]);
@@ -179,7 +204,8 @@ fn forces_chunk(
         for n in fl.range(k) {
             let j = fl.j[n] as usize;
             let d = search.separation(xi, fluid.pos[j]);
-            let other = (fluid.volume[j], fluid.rho[j], fluid.p[j], fluid.vel[j], mu(j));
+            let p_j = fluid.p[j] - params.reference_pressure(params.gravity, fluid.pos[j]);
+            let other = (fluid.volume[j], fluid.rho[j], p_j, fluid.vel[j], mu(j));
             let unlike = params.unlikeness(fluid.phi[i], fluid.phi[j]);
             let mut fij = pair_force(params, fl.dw[n], d, fl.r[n], me, other, true, unlike);
             if params.riemann && fl.r[n] > 0.0 {
@@ -198,16 +224,22 @@ fn forces_chunk(
                 f[a] += fij[a];
             }
         }
+        let normal = if params.riemann { wall_normal(&search, xi, wall, wl, k) } else { [0.0; 3] };
         for n in wl.range(k) {
             let w = wl.j[n] as usize;
             let d = search.separation(xi, wall.pos[w]);
-            let other = (wall.volume[w], wall.rho[w], wall.p[w], wall.vel[w], mu_i);
+            let p_w = wall.p[w] - params.reference_pressure(params.gravity, wall.pos[w]);
+            let other = (wall.volume[w], wall.rho[w], p_w, wall.vel[w], mu_i);
             // A wall carries the law of the fluid next to it.
             let mut fiw = pair_force(params, wl.dw[n], d, wl.r[n], me, other, wall_viscous, 0.0);
             if params.riemann && wl.r[n] > 0.0 {
-                // The wall stands still; it takes the fluid particle's sound speed.
+                // The wall stands still; it takes the fluid particle's sound speed. The pair
+                // acts along the walls' normal, e_n = (e . n) n: the approach it resists is
+                // the normal one, -(v . e_n), and its force along e_n does the work
+                // -K p_d u <= 0, so it only dissipates.
                 let e = d.map(|c| c / wl.r[n]);
-                let fr = riemann_pair(wl.dw[n], e, fluid.vel[i], (me.0, me.1, c_i), (other.0, other.1, c_i));
+                let e_n = normal.map(|c| c * dot(e, normal));
+                let fr = riemann_pair(wl.dw[n], e_n, fluid.vel[i], (me.0, me.1, c_i), (other.0, other.1, c_i));
                 fiw = [0, 1, 2].map(|a| fiw[a] + fr[a]);
             }
             if let Some(sums) = sums.as_mut().filter(|_| wl.r[n] > 0.0) {
@@ -219,7 +251,8 @@ fn forces_chunk(
             }
         }
         let m = params.particle_mass(fluid.phi[i]);
-        *ai = [0, 1, 2].map(|a| f[a] / m + params.gravity[a]);
+        let weight = params.buoyant_share(fluid.volume[i], m);
+        *ai = [0, 1, 2].map(|a| f[a] / m + params.gravity[a] * weight);
         if let (Some(shift), Some(sums)) = (shift.as_deref_mut(), sums) {
             shift[k] = shifting_direction(&sums, completeness(i), params.gradient_factor);
         }

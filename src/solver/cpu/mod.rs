@@ -359,6 +359,7 @@ impl CpuSolver {
             phi: &self.phi,
             wall_rho: if summation { &self.wall_rho } else { &[] },
             wall_phi: if summation { &self.wall_phi } else { &[] },
+            wall_pos: if summation { &self.wall_pos } else { &[] },
         };
         reduce::reduce(&self.params, &fluid, &self.id, &self.order)
     }

@@ -15,6 +15,7 @@ pub struct ReduceView<'a> {
     /// Summation walls' density and phi (empty otherwise): their elastic energy counts.
     pub wall_rho: &'a [f64],
     pub wall_phi: &'a [f64],
+    pub wall_pos: &'a [[f64; 3]],
 }
 
 /// `order[k]` = sorted index of the particle with id k, so sums run in id order.
@@ -39,6 +40,12 @@ pub fn reduce(params: &Params, fl: &ReduceView, ids: &[u32], order: &[u32]) -> R
         r.kinetic += 0.5 * m * v2;
         r.potential -= m * (g[0] * x[0] + g[1] * x[1] + g[2] * x[2]);
         r.internal += tait.internal_energy_at(m, fl.rho[i], params.rest_density(phi)) / params.gradient_factor;
+        // With the ambient reference pressure p_a left out of the force, what the scheme
+        // conserves also holds sum p_a(x) V / f_G over fluid and summation walls: the
+        // pressure force of p_a is minus its gradient plus V grad p_a / f_G, which the
+        // upthrust -rho- V g cancels to within (1/f_G - 1) of it, a force whose work is of
+        // the order of the fluid's compression (README, "Gravity currents").
+        r.internal += params.reference_pressure(g, x) * fl.volume[i] / params.gradient_factor;
         r.compression_sum += compression;
         r.compression_max = r.compression_max.max(compression);
         r.speed_max = r.speed_max.max(speed);
@@ -82,9 +89,10 @@ pub fn reduce(params: &Params, fl: &ReduceView, ids: &[u32], order: &[u32]) -> R
     // Summation walls store elastic energy as the fluid does (in wall order, fixed), under
     // the clamped law their pressure follows.
     let wall_law = crate::model::eos::Tait { clamp: true, ..tait };
-    for (&rho, &phi) in fl.wall_rho.iter().zip(fl.wall_phi) {
+    for ((&rho, &phi), &x) in fl.wall_rho.iter().zip(fl.wall_phi).zip(fl.wall_pos) {
         let m = params.particle_mass(phi);
         r.internal += wall_law.internal_energy_at(m, rho, params.rest_density(phi)) / params.gradient_factor;
+        r.internal += params.reference_pressure(g, x) * m / rho / params.gradient_factor;
     }
     r
 }

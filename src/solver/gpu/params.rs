@@ -75,7 +75,7 @@ pub struct GpuParams {
     /// 1: each particle's own Tait stiffness (`numerics.stiffness = "per-phase"`).
     pub per_phase: u32,
     /// The block's size to a multiple of 16 bytes, as WGSL rounds a uniform struct.
-    pub _pad0: u32,
+    pub reference_density: f32,
     pub _pad1: u32,
     pub _pad2: u32,
 }
@@ -162,7 +162,7 @@ impl GpuParams {
             shift_scale: crate::solver::cpu::shifting::shifting_scale(p) as f32,
             shift_cap: (crate::solver::cpu::shifting::MAX_SHIFT * p.dx) as f32,
             per_phase: p.per_phase_stiffness as u32,
-            _pad0: 0,
+            reference_density: p.reference_density as f32,
             _pad1: 0,
             _pad2: 0,
         }

@@ -270,7 +270,7 @@ impl GpuSolver {
         let reduce_partials = make(
             "reduce_partials",
             "main",
-            &[(0, u), (1, &pos), (2, &vel), (3, &acc), (4, &dens), (5, &ids), (6, &partials), (7, &wall_state)],
+            &[(0, u), (1, &pos), (2, &vel), (3, &acc), (4, &dens), (5, &ids), (6, &partials), (7, &wall_state), (8, &wall_pos)],
             n,
             RG,
         )?;
