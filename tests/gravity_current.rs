@@ -183,9 +183,9 @@ fn gpu_follows_the_cpu_reference_for_the_lock_exchange() {
     assert!(ke < 1e-2 && ie < 1e-5, "t = {}: kinetic energy {ke:.2e}, internal {ie:.2e}", c.t);
 }
 
-/// A stream sliding along a free-slip floor keeps its speed (measured +0.2 % in 1 s, from
-/// the start's pressure transient; before the Riemann dissipation saw only the normal
-/// approach it lost 15 % in 1.4 s).
+/// A stream sliding along a free-slip floor keeps its speed (measured: within 0.6 % over
+/// 1 s, +0.2 % at 1 s, the start's pressure transient; before the Riemann dissipation at
+/// walls acted along their normal only it lost 15 % in 1.4 s).
 #[test]
 fn a_stream_keeps_its_speed_along_a_free_slip_floor() {
     let text = r#"
