@@ -196,7 +196,8 @@ impl Params {
     /// The share of its weight a fluid particle of mass m and volume V feels: 1, or
     /// 1 - rho_ref V / m, its buoyant weight, when the pressure force leaves the ambient's
     /// hydrostatic pressure out ([`Params::reference_pressure`]): Archimedes' upthrust is
-    /// then the exact gradient of what was left out. Mirrors `buoyant_share` in
+    /// the continuum's gradient of what was left out (the discrete force differs from it by
+    /// the gradient's lattice factor; README, "Gravity currents"). Mirrors `buoyant_share` in
     /// `shaders/shared/common.wgsl`.
     pub fn buoyant_share(&self, volume: f64, mass: f64) -> f64 {
         1.0 - self.reference_density * volume / mass

@@ -35,7 +35,8 @@ pub struct Diagnostics {
     /// Elastic energy of the compressed fluid, sum of m times the integral of p/rho^2 drho
     /// for the equation of state in use, over the pressure gradient's lattice factor (the
     /// pressure force is divided by it, so this is the energy that force exchanges with the
-    /// motion) [J; J/m in 2-D].
+    /// motion); with `numerics.reference_pressure = "ambient"` also sum p_a V over the same
+    /// factor, the left-out reference pressure's share [J; J/m in 2-D].
     pub internal_energy: f64,
     /// kinetic + potential + internal energy: constant for an inviscid, conservative scheme
     /// once gravity is fully on [J; J/m in 2-D].
