@@ -61,7 +61,7 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
         assert!(e < 0.5, "gravity-current {}: Froude error {e}", r["variant"]);
     }
     let gc: Vec<&str> = rows(&v, "gravity-current").iter().map(|r| r["variant"].as_str().unwrap()).collect();
-    for want in ["base", "no-reference", "adami", "artificial-viscosity"] {
+    for want in ["base", "no-reference", "conservative", "artificial-viscosity"] {
         assert!(gc.contains(&want), "{want} missing from {gc:?}");
     }
     let md = std::fs::read_to_string(dir.path().join("out/bench.md")).unwrap();

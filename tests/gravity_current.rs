@@ -23,9 +23,13 @@
 //! normal: it took the wall to stand still along every pair and braked a stream sliding
 //! past a free-slip floor.
 //!
+//! And the pressure force: the adami form (the example's), whose walls take the fluid's
+//! pressure smoothly, pins the floor row less than the conservative form's summation
+//! walls, whose own number density ripples as fluid rows pass over them.
+//!
 //! All runs: 2-D, free-slip, the conservative pressure force with the Riemann dissipation
 //! and no artificial viscosity, the mixture's mixing terms off (an immiscible pair), h/dx
-//! = 1.6 unless named, CPU reference unless named.
+//! = 1.6, unless named; CPU reference unless named.
 mod common;
 
 use common::*;
@@ -109,13 +113,12 @@ fn froude(d: &[Diagnostics], rho_plus: f64) -> f64 {
     fr
 }
 
-/// The example's numerics (h/dx = 1.6, the ambient reference) run the 10 % lock exchange
-/// near Benjamin's speed, and the defaults (h/dx = 1.3, no reference) at about two thirds of
-/// it (measured Fr 0.447 against 0.257, H/20). The lower bound, 10 % under the measured,
-/// catches a return of the pinning; the upper one a current faster than the
+/// The conservative pressure force with h/dx = 1.6 and the ambient reference runs the 10 %
+/// lock exchange near Benjamin's speed, and with the defaults (h/dx = 1.3, no reference) at
+/// about half of it (measured Fr 0.447 against 0.257, H/20). The lower bound, 10 % under
+/// the measured, catches a return of the pinning; the upper one a current faster than the
 /// energy-conserving theory allows, with a 4 % margin for the fit over a single-particle
-/// front. No particle faster than twice U = sqrt(g'H)/2 (measured 0.22 m/s, 1.5 U, in the
-/// example's run).
+/// front. No particle faster than twice U = sqrt(g'H)/2 (measured 0.22 m/s, 1.5 U).
 #[test]
 fn the_lock_exchange_runs_near_benjamins_speed() {
     let u = 0.5 * (9.81 * 0.1 / 1.1 * H).sqrt();
@@ -123,10 +126,28 @@ fn the_lock_exchange_runs_near_benjamins_speed() {
     let fr = froude(&with, 1.1);
     let without = run(Which::Cpu, &lock_at(20, 1.1, false, 1.3, 2.6));
     let fr0 = froude(&without, 1.1);
-    eprintln!("Fr: {fr:.3} with the example's numerics, {fr0:.3} with the defaults");
+    eprintln!("Fr: {fr:.3} with h/dx = 1.6 and the reference, {fr0:.3} with the defaults");
     assert!((0.39..=0.52).contains(&fr), "Fr = {fr:.3} (Benjamin: 0.5)");
-    assert!(fr0 < fr - 0.05, "the numerics should matter: {fr0:.3} with the defaults, {fr:.3} with the example's");
+    assert!(fr0 < fr - 0.05, "the numerics should matter: {fr0:.3} with the defaults, {fr:.3} with h/dx = 1.6 and the reference");
     for s in &with {
+        assert!(s.max_speed < 2.0 * u, "t = {}: {} m/s against U = {u:.3}", s.t, s.max_speed);
+    }
+}
+
+/// With the adami pressure force (the example's, whose walls take the fluid's pressure
+/// smoothly instead of their own number density's, which ripples as fluid rows pass over
+/// them) the same current runs at Benjamin's speed (measured 0.512 at H/20; the CLI run of
+/// the example, with mixing on, 0.49). The bound is the 5 % with a 2 % margin for
+/// the single-particle front; no particle faster than twice U.
+#[test]
+fn with_adami_walls_the_lock_exchange_runs_at_benjamins_speed() {
+    let u = 0.5 * (9.81 * 0.1 / 1.1 * H).sqrt();
+    let text = lock(20, 1.1, true, 2.6).replace("pressure_force = \"conservative\"", "pressure_force = \"adami\"");
+    let d = run(Which::Cpu, &text);
+    let fr = froude(&d, 1.1);
+    eprintln!("Fr with adami walls: {fr:.3}");
+    assert!((0.465..=0.535).contains(&fr), "Fr = {fr:.3} (Benjamin: 0.5)");
+    for s in &d {
         assert!(s.max_speed < 2.0 * u, "t = {}: {} m/s against U = {u:.3}", s.t, s.max_speed);
     }
 }

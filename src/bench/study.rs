@@ -75,7 +75,7 @@ pub const STUDIES: [(&str, &str); 6] = [
     ("dimensions", "the dam break in 2-D against its 3-D periodic slab (8 layers) at equal in-plane resolution: speed and error"),
     ("hydrostatic", "tank at rest: resolution, CFL, backend"),
     ("diffusion", "Fick mixing of a phi step vs erf: resolution, mixture terms, backend"),
-    ("gravity-current", "2-D lock exchange vs Benjamin's Fr = 1/2: resolution, reference pressure, pressure force, dissipation, backend"),
+    ("gravity-current", "2-D lock exchange vs Benjamin's Fr = 1/2: resolution, reference pressure, the conservative pressure force, dissipation, backend"),
 ];
 
 const DAM_BREAK: &str = include_str!("../../examples/dam_break.toml");
@@ -313,7 +313,7 @@ fn gravity_current(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     };
     let variants: Vec<Variant> = vec![
         ("no-reference", |s| s.numerics.reference_pressure = ReferencePressure::None, None),
-        ("adami", |s| s.numerics.pressure_force = PressureForce::Adami, None),
+        ("conservative", |s| s.numerics.pressure_force = PressureForce::Conservative, None),
         (
             "artificial-viscosity",
             |s| {
