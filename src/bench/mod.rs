@@ -269,6 +269,12 @@ fn write(path: &Path, bytes: &[u8]) -> Result<()> {
 pub fn convergence_order(points: &[(f64, f64)]) -> Option<f64> {
     let pts: Vec<(f64, f64)> =
         points.iter().filter(|(h, e)| *h > 0.0 && *e > 0.0 && e.is_finite()).map(|(h, e)| (h.ln(), e.ln())).collect();
+    least_squares_slope(&pts)
+}
+
+/// Slope of the least-squares line through (x, y) points; `None` for fewer than two
+/// points or no spread in x.
+pub fn least_squares_slope(pts: &[(f64, f64)]) -> Option<f64> {
     if pts.len() < 2 {
         return None;
     }

@@ -166,9 +166,5 @@ pub fn lock_exchange_froude(diags: &[Diagnostics], depth: f64, reduced_gravity: 
     if pts.len() < 3 {
         return f64::NAN;
     }
-    let n = pts.len() as f64;
-    let (mt, mx) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
-    let sxy: f64 = pts.iter().map(|p| (p.0 - mt) * (p.1 - mx)).sum();
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mt) * (p.0 - mt)).sum();
-    sxy / sxx
+    super::least_squares_slope(&pts).unwrap_or(f64::NAN)
 }
