@@ -188,31 +188,115 @@ fn inspect_json_reports_the_run() {
     assert!(csv.lines().count() >= 2);
 }
 
-/// SIGINT finishes the log properly (summary, outcome `interrupted`) and exits 130.
+/// A simulation started by a test, killed and reaped when dropped: a test that fails (or
+/// panics while waiting) does not leave a run going.
+struct Running(Option<std::process::Child>);
+
+impl Running {
+    fn spawn(cmd: &mut Command) -> Running {
+        Running(Some(cmd.spawn().expect("powder starts")))
+    }
+
+    fn id(&self) -> u32 {
+        self.0.as_ref().unwrap().id()
+    }
+
+    /// The exit status, waiting at most `limit`; past it the run is taken to hang (and is
+    /// killed by the drop).
+    fn wait(&mut self, limit: std::time::Duration) -> std::process::ExitStatus {
+        let start = std::time::Instant::now();
+        loop {
+            if let Some(status) = self.0.as_mut().unwrap().try_wait().unwrap() {
+                self.0 = None;
+                return status;
+            }
+            assert!(start.elapsed() < limit, "the run did not end within {limit:?} of the signal");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.0.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// Generous: only a hang reaches it. Measured on a 2-core machine: the dam break below (5600
+/// fluid particles, --frame-every 0.002, CPU) writes a frame every 0.6 s, and the three frames
+/// waited for (t = 0 included) were on disk after 1.4 to 1.6 s alone, 2.8 to 3.5 s beside the
+/// rest of this file's tests, 4.2 to 4.9 s with three busy loops competing for the two cores;
+/// 300 s is 60 times the slowest.
+const HANG: std::time::Duration = std::time::Duration::from_secs(300);
+
+/// Waits for a known point of the run writing `path`: polls the unfinished log with the
+/// library's reader (which recovers the complete chunks of a log without a summary) until it
+/// holds at least `frames` particle frames and as many diagnostics samples. Every frame ends
+/// its chunk and is flushed (src/record/writer.rs), so what is read here is on disk.
+/// Returns the frame times and the number of diagnostics seen. Fails if the run exits
+/// first, or after [`HANG`].
+fn wait_for_frames(run: &mut Running, path: &Path, frames: usize) -> (Vec<f64>, usize) {
+    let start = std::time::Instant::now();
+    let mut last = String::from("no log yet");
+    loop {
+        if let Some(status) = run.0.as_mut().unwrap().try_wait().unwrap() {
+            panic!("the run exited ({status}) before its log held {frames} frames ({last})");
+        }
+        // The reader may meet the file before its header is written: not yet, not an error.
+        match LogReader::open(path).and_then(|l| Ok((l.frame_times()?, l.diagnostics()?.len()))) {
+            Ok((times, diags)) if times.len() >= frames && diags >= frames => {
+                eprintln!("{}: {} frames, {diags} diagnostics after {:.2} s", path.display(), times.len(), start.elapsed().as_secs_f64());
+                return (times, diags);
+            }
+            Ok((times, diags)) => last = format!("{} frames, {diags} diagnostics", times.len()),
+            Err(e) => last = e.to_string(),
+        }
+        assert!(start.elapsed() < HANG, "the log did not reach {frames} frames within {HANG:?}: {last}");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// The dam break on the CPU, frames every 2 ms, with `--until 100` so that no machine is
+/// fast enough to finish it before the signal (measured: 0.068 s of simulated time in 20 s
+/// here; 100 s would take hours): the signal always meets a running simulation.
+fn long_dam_break(dir: &Path, log: &str, extra: &[&str]) -> Command {
+    let scene = repo().join("examples/dam_break.toml");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_powder"));
+    cmd.args(["simulate", scene.to_str().unwrap(), "-o", log, "--backend", "cpu", "--quiet", "--frame-every", "0.002", "--until", "100"])
+        .args(extra)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::null());
+    cmd
+}
+
+/// SIGINT finishes the log properly (summary, outcome `interrupted`) and exits 130. The
+/// signal is sent once the log holds three complete frames: by then the SIGINT handler is
+/// installed (it is set before the first step, src/simulate/mod.rs), whatever the machine's
+/// speed. The finished log keeps every frame and sample that was on disk at the signal (a
+/// handler that truncated or rewrote the log would lose them).
 #[test]
 fn sigint_finishes_the_log() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = repo().join("examples/dam_break.toml");
-    let child = Command::new(env!("CARGO_BIN_EXE_powder"))
-        .args(["simulate", scene.to_str().unwrap(), "-o", "int.mcap", "--backend", "cpu", "--quiet"])
-        .current_dir(dir.path())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Let it write a few samples, then interrupt.
+    let err_path = dir.path().join("int.err");
+    let mut run = Running::spawn(long_dam_break(dir.path(), "int.mcap", &[]).stderr(std::fs::File::create(&err_path).unwrap()));
     let log_path = dir.path().join("int.mcap");
-    let start = std::time::Instant::now();
-    while std::fs::metadata(&log_path).map(|m| m.len()).unwrap_or(0) < 200_000 && start.elapsed().as_secs() < 60 {
-        std::thread::sleep(std::time::Duration::from_millis(100));
-    }
-    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let (seen, seen_diags) = wait_for_frames(&mut run, &log_path, 3);
+    let killed = Command::new("kill").args(["-INT", &run.id().to_string()]).status().unwrap();
     assert!(killed.success());
-    let out = child.wait_with_output().unwrap();
-    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    // Measured: the run ends within one step of the signal (well under a second); 120 s
+    // fires only if SIGINT is ignored.
+    let status = run.wait(std::time::Duration::from_secs(120));
+    let err = std::fs::read_to_string(&err_path).unwrap();
+    assert_eq!(status.code(), Some(130), "{err}");
     let log = LogReader::open(&log_path).unwrap();
-    assert!(log.has_summary());
+    assert!(log.has_summary(), "{err}");
     assert_eq!(log.metadata("powder.outcome").unwrap()["status"], "interrupted");
-    assert!(log.diagnostics().unwrap().len() >= 2);
+    let times = log.frame_times().unwrap();
+    assert!(times.len() >= seen.len() && times[..seen.len()] == seen[..], "frames {seen:?} on disk before the signal, {times:?} after");
+    assert!(log.diagnostics().unwrap().len() >= seen_diags, "{seen_diags} diagnostics on disk before the signal");
 }
 
 /// One line on stderr, exit 2, no panic, naming `expect`.
@@ -256,27 +340,22 @@ fn replay_and_export_reject_bad_options_with_one_line() {
 }
 
 /// `kill -9` mid-run leaves a log that inspect, replay and export recover: every complete
-/// chunk, with a note of how much.
+/// chunk, with a note of how much. The kill comes once the log holds three complete frames
+/// (a known point, not a size or a time), and the recovered log must hold at least those.
 #[test]
 fn killed_run_is_recovered_by_inspect_replay_and_export() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = repo().join("examples/dam_break.toml");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_powder"))
-        .args(["simulate", scene.to_str().unwrap(), "-o", "k.mcap", "--backend", "cpu", "--quiet", "--frame-every", "0.002", "--foxglove"])
-        .current_dir(dir.path())
-        .spawn()
-        .unwrap();
+    let mut run = Running::spawn(&mut long_dam_break(dir.path(), "k.mcap", &["--foxglove"]));
     let log_path = dir.path().join("k.mcap");
-    let start = std::time::Instant::now();
-    while std::fs::metadata(&log_path).map(|m| m.len()).unwrap_or(0) < 400_000 && start.elapsed().as_secs() < 120 {
-        std::thread::sleep(std::time::Duration::from_millis(50));
-    }
-    child.kill().unwrap();
-    child.wait().unwrap();
+    let (seen, seen_diags) = wait_for_frames(&mut run, &log_path, 3);
+    run.0.as_mut().unwrap().kill().unwrap();
+    run.wait(std::time::Duration::from_secs(60));
     let log = LogReader::open(&log_path).unwrap();
     assert!(!log.has_summary());
     let frames = log.frame_times().unwrap();
-    assert!(frames.len() >= 2, "{} frames recovered", frames.len());
+    // Frames written between the poll and the kill are recovered too, hence at least.
+    assert!(frames.len() >= seen.len() && frames[..seen.len()] == seen[..], "{seen:?} on disk before the kill, {frames:?} recovered");
+    assert!(log.diagnostics().unwrap().len() >= seen_diags, "{seen_diags} diagnostics on disk before the kill");
     let o = powder(dir.path(), &["inspect", "k.mcap", "--frame", "0", "--out", "k0.ply"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout).into_owned();

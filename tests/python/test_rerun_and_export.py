@@ -9,7 +9,10 @@
 - `powder simulate --foxglove` -> `rerun mcap convert` -> points from the protobuf
   foxglove.PointCloud channel, without powder's own decoder;
 - `powder inspect --frame T --out` as .ply, .vtu, .vtp and .csv, each read by an
-  independent reader with the right point count and fields.
+  independent reader (plyfile, meshio, VTK, the csv module), and every field of every
+  particle (id, phase, position, velocity, speed, density, pressure, phi; t and step where
+  the format has them) compared exactly, to the bit, with the same frame decoded here from
+  the MCAP by PyPI mcap and numpy (not by powder, nor by its CSV export).
 
 Every test stops what it starts, failed or not (the receivers are fixtures), and
 conftest.py fails a test that leaves a process running.
@@ -315,69 +318,186 @@ def test_foxglove_point_cloud_opens_in_rerun_without_powder(run_log, tmp_path):
     assert with_points[0][1][0][0] == x
 
 
+# The frame the exports below are made from: --frame 0.011 picks the nearest, t = 0.01 s.
+EXPORT_AT = 0.011
+EXPORT_NS = 10_000_000
+
+# numpy dtypes of the layout document's type names (schemas/particle_frame.json "types").
+NUMPY_TYPE = {"u8": "<u1", "u32": "<u4", "u64": "<u8", "f32": "<f4", "f64": "<f8"}
+
+
+def decode_frame(doc, buf):
+    """(header, {field name: numpy array}) of one frame, decoded with numpy from the layout
+    document `doc` (the log's own schema record), not by powder: the header fields at their
+    offsets, then each planar array, byte-plane shuffled ones gathered back
+    (stored[j*n + i] = byte j of element i)."""
+    head = {}
+    for fld in doc["header"]["fields"]:
+        (head[fld["name"]],) = struct.unpack_from("<" + doc["types"][fld["type"]]["struct"], buf, fld["offset"])
+    assert head["magic"] == b"PWPF" and head["version"] == 2, head
+    n = head[doc["arrays"]["length_field"]]
+    off = doc["arrays"]["offset"]
+    arrays = {}
+    for fld in doc["arrays"]["fields"]:
+        k = doc["types"][fld["type"]]["size"]
+        raw = np.frombuffer(buf, np.uint8, k * n, off)
+        if fld["shuffle"] == "byte_plane":
+            raw = raw.reshape(k, n).T
+        else:
+            assert fld["shuffle"] == "none", fld
+        arrays[fld["name"]] = np.ascontiguousarray(raw).view(NUMPY_TYPE[fld["type"]]).reshape(n)
+        off += k * n
+    assert off == len(buf), f"frame of {n} particles: {len(buf)} bytes, the layout says {off}"
+    return head, arrays
+
+
+@pytest.fixture(scope="module")
+def mcap_frame(run_log):
+    """The exported frame as the MCAP holds it, read with PyPI mcap (CRCs checked) and
+    decoded by decode_frame from the layout JSON in the log's schema record; plus speed,
+    which the exports add: |v| summed and rooted in f64, then rounded to f32, as
+    powder's Field::Speed does (each square of an f32 is exact in f64, the sum runs
+    (vx^2 + vy^2) + vz^2 left to right in both), so it too must match to the bit."""
+    with open(run_log, "rb") as f:
+        found = [(schema, msg) for schema, _ch, msg in
+                 make_reader(f, validate_crcs=True).iter_messages(topics=["/particles"])]
+    # The frame nearest EXPORT_AT, as inspect --frame picks it: t = 0.01 s of 0, 0.005, ... 0.02.
+    schema, msg = min(found, key=lambda sm: abs(sm[1].log_time - EXPORT_AT * 1e9))
+    assert msg.log_time == EXPORT_NS, msg.log_time
+    doc = json.loads(schema.data)
+    # The schema record is the documented layout (a decoder driven by a different
+    # document would not be checking the format the repo promises).
+    assert doc == json.loads((REPO / "schemas" / "particle_frame.json").read_text())
+    head, a = decode_frame(doc, msg.data)
+    assert head["count"] == 576, head  # tests/data/tiny_dam_break.toml
+    v64 = [a[k].astype(np.float64) for k in ("vx", "vy", "vz")]
+    a["speed"] = np.sqrt(v64[0] * v64[0] + v64[1] * v64[1] + v64[2] * v64[2]).astype(np.float32)
+    return head, a
+
+
+def assert_same(got, want, what):
+    """Exact equality, element by element in frame order, to the bit for floats (so -0.0
+    != 0.0 and a 1-ulp rounding in an export fails). An array read back in a wider type
+    (a reader's choice, not the file's) is first narrowed, and that only if the
+    narrowing is lossless, so the comparison is still of the stored values."""
+    got, want = np.asarray(got), np.asarray(want)
+    assert got.shape == want.shape, f"{what}: shape {got.shape}, the MCAP frame has {want.shape}"
+    if got.dtype != want.dtype:
+        narrow = got.astype(want.dtype)
+        assert np.array_equal(narrow.astype(got.dtype), got), f"{what}: {got.dtype} values that are not {want.dtype}"
+        got = narrow
+    if want.dtype.kind == "f":
+        bits = np.dtype(f"u{want.dtype.itemsize}")
+        g, w = got.view(bits), want.view(bits)
+    else:
+        g, w = got, want
+    bad = np.flatnonzero(g != w)
+    assert bad.size == 0, (f"{what}: {bad.size} of {want.size} values differ from the MCAP frame; "
+                           f"first at {bad[0]}: {got.flat[bad[0]]!r}, MCAP {want.flat[bad[0]]!r}")
+
+
+# Every format carries all of these (src/inspect/export.rs); each is compared with the MCAP.
+FIELDS = ["id", "phase", "x", "y", "z", "vx", "vy", "vz", "speed", "density", "pressure", "phi"]
+
+
 @pytest.fixture(scope="module")
 def exported(run_log, tmp_path_factory):
     d = tmp_path_factory.mktemp("export")
     files = {}
     for ext in ["csv", "ply", "vtp", "vtu"]:
         files[ext] = d / f"frame.{ext}"
-        err = powder("inspect", run_log, "--frame", "0.011", "--out", files[ext]).stderr
+        err = powder("inspect", run_log, "--frame", EXPORT_AT, "--out", files[ext]).stderr
         assert "t = 0.01 s" in err, err
     return files
 
 
-def csv_columns(path):
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+def test_export_csv_matches_the_mcap(mcap_frame, exported):
+    """CSV: every column equals the MCAP frame. Rust prints each f32 as the shortest decimal
+    that reads back to the same f32, so parsing it (to f64, then rounding to f32) must give
+    the stored bits: no tolerance."""
+    _, want = mcap_frame
+    with open(exported["csv"], newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        rows = list(reader)
+    assert header == FIELDS
+    cols = dict(zip(header, zip(*rows)))
+    for k in FIELDS:
+        if want[k].dtype.kind == "f":
+            got = np.array([float(s) for s in cols[k]], dtype=np.float64).astype(np.float32)
+        else:
+            got = np.array([int(s) for s in cols[k]], dtype=want[k].dtype)
+        assert_same(got, want[k], f"csv {k}")
 
 
-def test_export_csv_and_ply(run_log, exported):
-    frames, _ = mcap_contents(run_log)
-    n = frames[2][1]
-    c = csv_columns(exported["csv"])
-    assert len(c["id"]) == n
+def test_export_ply_matches_the_mcap(mcap_frame, exported):
+    """PLY (binary little endian): the same f32 / u32 / u8 bits as the MCAP frame, read by
+    plyfile; the header comment carries the frame's t and step exactly."""
     from plyfile import PlyData
 
+    head, want = mcap_frame
     ply = PlyData.read(str(exported["ply"]))
     v = ply["vertex"]
-    assert v.count == n
-    names = {p.name for p in v.properties}
-    assert {"x", "y", "z", "vx", "vy", "vz", "speed", "density", "pressure", "phi", "id", "phase"} <= names
-    for k in ["x", "y", "z", "density", "pressure", "phi", "id"]:
-        np.testing.assert_array_equal(np.asarray(v[k], dtype=np.float64), c[k].astype(np.float32).astype(np.float64), err_msg=k)
+    assert v.count == head["count"]
+    assert sorted(p.name for p in v.properties) == sorted(FIELDS)
+    for k in FIELDS:
+        assert v[k].dtype == want[k].dtype, (k, v[k].dtype)
+        assert_same(v[k], want[k], f"ply {k}")
+    comment = next(c for c in ply.comments if c.startswith("powder particle frame t = "))
+    t, step = comment.removeprefix("powder particle frame t = ").split(" s, step ")
+    assert float(t) == head["t"] and int(step.split(",")[0]) == head["step"], (comment, head)
 
 
-def test_export_vtu_with_meshio(exported):
+def test_export_vtu_with_meshio_matches_the_mcap(mcap_frame, exported):
+    """VTU read by meshio: points, velocity and every scalar equal the MCAP frame (Float32,
+    UInt32, UInt8 arrays in the file: exact), one vertex cell per particle in order."""
     import meshio
 
-    c = csv_columns(exported["csv"])
+    head, want = mcap_frame
+    n = head["count"]
     m = meshio.read(str(exported["vtu"]))
-    assert m.points.shape == (len(c["id"]), 3)
-    np.testing.assert_array_equal(m.points[:, 0], c["x"].astype(np.float32))
-    for k in ["density", "pressure", "phi", "speed", "id", "phase"]:
-        np.testing.assert_array_equal(np.asarray(m.point_data[k]).ravel(), c[k].astype(np.float32), err_msg=k)
-    assert m.point_data["velocity"].shape == (len(c["id"]), 3)
+    assert m.points.shape == (n, 3)
+    for c, k in enumerate("xyz"):
+        assert_same(m.points[:, c], want[k], f"vtu points {k}")
+    vel = np.asarray(m.point_data["velocity"])
+    assert vel.shape == (n, 3)
+    for c, k in enumerate(["vx", "vy", "vz"]):
+        assert_same(vel[:, c], want[k], f"vtu velocity {k}")
+    assert sorted(m.point_data) == sorted(["velocity", "speed", "density", "pressure", "phi", "id", "phase"])
+    for k in ["speed", "density", "pressure", "phi", "id", "phase"]:
+        assert_same(np.asarray(m.point_data[k]).reshape(n), want[k], f"vtu {k}")
+    assert [b.type for b in m.cells] == ["vertex"]
+    assert_same(m.cells[0].data.reshape(n), np.arange(n, dtype=np.int64), "vtu connectivity")
 
 
-def test_export_vtp_with_vtk(exported):
+def test_export_vtp_with_vtk_matches_the_mcap(mcap_frame, exported):
+    """VTP read by VTK's own XML reader: points, velocity and every scalar equal the MCAP
+    frame exactly; TimeValue is the frame's f64 t exactly (written as the shortest
+    round-tripping decimal)."""
     from vtkmodules.util.numpy_support import vtk_to_numpy
     from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
 
-    c = csv_columns(exported["csv"])
+    head, want = mcap_frame
+    n = head["count"]
     r = vtkXMLPolyDataReader()
     r.SetFileName(str(exported["vtp"]))
     r.Update()
     poly = r.GetOutput()
-    assert poly.GetNumberOfPoints() == len(c["id"])
-    assert poly.GetNumberOfVerts() == len(c["id"])
+    assert poly.GetNumberOfPoints() == n
+    assert poly.GetNumberOfVerts() == n
     pts = vtk_to_numpy(poly.GetPoints().GetData())
-    np.testing.assert_array_equal(pts[:, 2], c["z"].astype(np.float32))
+    for c, k in enumerate("xyz"):
+        assert_same(pts[:, c], want[k], f"vtp points {k}")
     pd = poly.GetPointData()
-    for k in ["density", "pressure", "phi", "id"]:
-        np.testing.assert_array_equal(vtk_to_numpy(pd.GetArray(k)), c[k].astype(np.float32), err_msg=k)
+    names = sorted(pd.GetArrayName(i) for i in range(pd.GetNumberOfArrays()))
+    assert names == sorted(["velocity", "speed", "density", "pressure", "phi", "id", "phase"])
+    vel = vtk_to_numpy(pd.GetArray("velocity"))
+    for c, k in enumerate(["vx", "vy", "vz"]):
+        assert_same(vel[:, c], want[k], f"vtp velocity {k}")
+    for k in ["speed", "density", "pressure", "phi", "id", "phase"]:
+        assert_same(vtk_to_numpy(pd.GetArray(k)).reshape(n), want[k], f"vtp {k}")
     t = vtk_to_numpy(poly.GetFieldData().GetArray("TimeValue"))
-    assert t[0] == pytest.approx(0.01)
+    assert t.tolist() == [head["t"]], (t, head["t"])
 
 
 def test_replay_shows_the_terrain_as_a_mesh(tmp_path):
