@@ -27,12 +27,14 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
     let dir = tempfile::tempdir().unwrap();
     let v = bench(dir.path(), &["validation", "--backend", "cpu"]);
     // dam-break: 2 resolutions + 5 variants (thesis is CPU only); dimensions: 2-D and
-    // slab at one resolution; hydrostatic 2 + 1; diffusion 2 + 1; gravity-current 2 + 3.
+    // slab at one resolution; hydrostatic 2 + 1; diffusion 2 + 1; gravity-current 2 + 3;
+    // taylor-green 2 + 3.
     assert_eq!(rows(&v, "dam-break").len(), 7);
     assert_eq!(rows(&v, "dimensions").len(), 2);
     assert_eq!(rows(&v, "hydrostatic").len(), 3);
     assert_eq!(rows(&v, "diffusion").len(), 3);
     assert_eq!(rows(&v, "gravity-current").len(), 5);
+    assert_eq!(rows(&v, "taylor-green").len(), 5);
     for r in v.as_array().unwrap() {
         for k in ["error", "wall_seconds", "particle_steps_per_second", "bytes_per_particle", "readback_share", "write_share"] {
             let x = r[k].as_f64().unwrap_or(f64::NAN);
@@ -64,17 +66,27 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
     for want in ["base", "no-reference", "conservative", "artificial-viscosity"] {
         assert!(gc.contains(&want), "{want} missing from {gc:?}");
     }
+    // The Taylor-Green vortex's largest speed against its exact decay, at L/16 to t = 0.2 s:
+    // the default smoothing ratio's particle noise (measured 54 %) is several times the
+    // example's h/dx = 2 (8.6 %), the trade the study exists to show; a study whose
+    // variants did not change the scene, or a score that ignored the noise, fails here.
+    let tg: Vec<(&str, f64)> = rows(&v, "taylor-green").iter().map(|r| (r["variant"].as_str().unwrap(), r["error"].as_f64().unwrap())).collect();
+    let score = |name: &str| tg.iter().filter(|(v, _)| *v == name).map(|&(_, e)| e).last().unwrap_or_else(|| panic!("{name} missing from {tg:?}"));
+    for want in ["base", "h-2.5dx", "no-shifting"] {
+        assert!(score(want) < 0.2, "taylor-green {want}: largest-speed error {}", score(want));
+    }
+    assert!(score("h-1.3dx") > 3.0 * score("base"), "the smoothing ratio's trade: {tg:?}");
     let md = std::fs::read_to_string(dir.path().join("out/bench.md")).unwrap();
     assert!(md.contains("| variant | backend | n |") && md.contains("observed convergence order"));
     assert!(md.contains("2-D against the periodic slab") && md.contains("| cpu | 8 | 8.0 |"), "the 2-D/slab ratios: {md}");
-    for s in ["dam-break", "dimensions", "hydrostatic", "diffusion", "gravity-current"] {
+    for s in ["dam-break", "dimensions", "hydrostatic", "diffusion", "gravity-current", "taylor-green"] {
         for p in ["pareto", "convergence"] {
             let f = dir.path().join(format!("out/{s}-{p}.png"));
             assert!(std::fs::metadata(&f).map(|m| m.len() > 1000).unwrap_or(false), "{} written", f.display());
         }
     }
     let csv = std::fs::read_to_string(dir.path().join("out/bench.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 20);
+    assert_eq!(csv.lines().count(), 1 + 25);
 }
 
 #[test]

@@ -41,7 +41,7 @@ pub enum Backends {
 }
 
 #[derive(clap::Args, Debug)]
-#[command(after_help = "Studies: validation (all), dam-break, dimensions, hydrostatic, diffusion, gravity-current (--list says what \
+#[command(after_help = "Studies: validation (all), dam-break, dimensions, hydrostatic, diffusion, gravity-current, taylor-green (--list says what \
 each varies). Writes OUT/bench.md, OUT/bench.csv, OUT/bench.json and OUT/<study>-pareto.png, \
 OUT/<study>-convergence.png. Timings are this machine's wall clock; compare ratios within one run.")]
 pub struct BenchArgs {
@@ -137,6 +137,9 @@ fn run_case(case: &Case, log_path: &Path) -> Result<RunResult> {
         Metric::GravityCurrentFroude { depth, reduced_gravity } => {
             let fr = reference::lock_exchange_froude(&reader.diagnostics()?, depth, reduced_gravity);
             (fr / 0.5 - 1.0).abs()
+        }
+        Metric::TaylorGreenSpeed { speed, viscosity, length } => {
+            reference::taylor_green_speed_error(&reader.diagnostics()?, speed, viscosity, length)
         }
     };
     let p = &res.params;

@@ -132,6 +132,22 @@ mod tests {
         assert!((mass - 0.2).abs() < 1e-6, "{mass}");
     }
 
+    /// A vortex decaying exactly scores 0; one whose largest particle is 5 % too fast at one
+    /// sample scores 0.05.
+    #[test]
+    fn taylor_green_decay_is_scored() {
+        let (u, nu, l) = (2.0, 0.01, 0.5);
+        let mut diags: Vec<Diagnostics> = (0..50)
+            .map(|k| {
+                let t = 0.02 * k as f64;
+                Diagnostics { t, max_speed: u * (-8.0 * std::f64::consts::PI.powi(2) * nu * t / (l * l)).exp(), ..Default::default() }
+            })
+            .collect();
+        assert!(taylor_green_speed_error(&diags, u, nu, l) < 1e-12);
+        diags[20].max_speed *= 1.05;
+        assert!((taylor_green_speed_error(&diags, u, nu, l) - 0.05).abs() < 1e-12);
+    }
+
     #[test]
     fn experiment_is_read() {
         let e = martin_moyce();
@@ -167,4 +183,20 @@ pub fn lock_exchange_froude(diags: &[Diagnostics], depth: f64, reduced_gravity: 
         return f64::NAN;
     }
     super::least_squares_slope(&pts).unwrap_or(f64::NAN)
+}
+
+/// The Taylor-Green vortex's exact largest speed U exp(-8 pi^2 nu t / L^2) (periodic square
+/// of side L, u = U sin(2 pi x/L) cos(2 pi y/L), v = -U cos(2 pi x/L) sin(2 pi y/L)).
+pub fn taylor_green_speed(speed: f64, viscosity: f64, length: f64, t: f64) -> f64 {
+    speed * (-8.0 * std::f64::consts::PI.powi(2) * viscosity * t / (length * length)).exp()
+}
+
+/// The largest relative deviation of the sampled `max_speed` from [`taylor_green_speed`]
+/// over the run (the measure: single particles' noise counts, not only the mean
+/// decay). NaN without samples.
+pub fn taylor_green_speed_error(diags: &[Diagnostics], speed: f64, viscosity: f64, length: f64) -> f64 {
+    if diags.is_empty() {
+        return f64::NAN;
+    }
+    diags.iter().map(|d| (d.max_speed / taylor_green_speed(speed, viscosity, length, d.t) - 1.0).abs()).fold(0.0, f64::max)
 }

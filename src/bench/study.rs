@@ -33,6 +33,9 @@ pub enum Metric {
     /// Relative deviation of the lock exchange's front Froude number from Benjamin's 1/2;
     /// tank depth H [m] and reduced gravity g' [m/s^2].
     GravityCurrentFroude { depth: f64, reduced_gravity: f64 },
+    /// Largest relative deviation of the Taylor-Green vortex's largest speed from its exact
+    /// decay; peak speed U [m/s], viscosity nu [m^2/s], period L [m].
+    TaylorGreenSpeed { speed: f64, viscosity: f64, length: f64 },
 }
 
 impl Metric {
@@ -42,6 +45,7 @@ impl Metric {
             Metric::Hydrostatic => "pressure error vs rho g (H - y) (max, of rho g H)",
             Metric::Diffusion { .. } => "phi error vs erf (rms)",
             Metric::GravityCurrentFroude { .. } => "front Froude number vs Benjamin's 1/2 (rel.)",
+            Metric::TaylorGreenSpeed { .. } => "largest speed vs U exp(-8 pi^2 nu t / L^2) (max rel.)",
         }
     }
 }
@@ -69,19 +73,21 @@ impl Case {
 }
 
 /// Study names, for `--list` and error messages.
-pub const STUDIES: [(&str, &str); 6] = [
+pub const STUDIES: [(&str, &str); 7] = [
     ("validation", "all of the below"),
     ("dam-break", "Martin & Moyce dam break: resolution, kernel, smoothing ratio, CFL, viscosity, formulation, backend"),
     ("dimensions", "the dam break in 2-D against its 3-D periodic slab (8 layers) at equal in-plane resolution: speed and error"),
     ("hydrostatic", "tank at rest: resolution, CFL, backend"),
     ("diffusion", "Fick mixing of a phi step vs erf: resolution, mixture terms, backend"),
     ("gravity-current", "2-D lock exchange vs Benjamin's Fr = 1/2: resolution, reference pressure, the conservative pressure force, dissipation, backend"),
+    ("taylor-green", "Taylor-Green vortex (Re 100) vs its exact decay: resolution, smoothing ratio, shifting, backend"),
 ];
 
 const DAM_BREAK: &str = include_str!("../../examples/dam_break.toml");
 const DAM_BREAK_2D: &str = include_str!("../../examples/dam_break_2d.toml");
 const HYDROSTATIC: &str = include_str!("../../examples/hydrostatic.toml");
 const LOCK_EXCHANGE: &str = include_str!("../../examples/lock_exchange.toml");
+const TAYLOR_GREEN: &str = include_str!("../../examples/taylor_green.toml");
 
 fn parse(text: &str, name: &str) -> Scene {
     crate::scene::parse(text, name).expect("bundled scenes parse (tests/cli.rs runs them)")
@@ -332,6 +338,35 @@ fn gravity_current(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     cases("gravity-current", backends, &series, &make, &variants, until, &|_| Metric::GravityCurrentFroude { depth, reduced_gravity })
 }
 
+/// The Taylor-Green vortex (examples/taylor_green.toml) at L/n, to t = 0.2 s (smoke) or
+/// 2 L/U: the largest speed against its exact decay, the trade the smoothing ratio makes
+/// between the particles' noise and the kernel's smoothing of the vortex, and what
+/// shifting is worth.
+fn taylor_green(size: Size, backends: &[BackendKind]) -> Vec<Case> {
+    use crate::model::Shifting;
+    let base = parse(TAYLOR_GREEN, "examples/taylor_green.toml");
+    let length = base.domain.max[0] - base.domain.min[0];
+    let viscosity = base.material.viscosity;
+    let make = move |n: u32| {
+        let mut s = base.clone();
+        s.resolution.spacing = Some(length / n as f64);
+        s.resolution.particles = None;
+        s
+    };
+    let variants: Vec<Variant> = vec![
+        ("h-1.3dx", |s| s.numerics.smoothing_ratio = 1.3, None),
+        ("h-2.5dx", |s| s.numerics.smoothing_ratio = 2.5, None),
+        ("no-shifting", |s| s.numerics.shifting = Shifting::None, None),
+    ];
+    // The field's peak speed is 1 m/s (its expressions' amplitude).
+    let (series, until) = match size {
+        Size::Smoke => (vec![12, 16], 0.2),
+        Size::Small => (vec![20, 30, 50], 2.0 * length),
+        Size::Full => (vec![20, 30, 50, 100], 2.0 * length),
+    };
+    cases("taylor-green", backends, &series, &make, &variants, until, &|_| Metric::TaylorGreenSpeed { speed: 1.0, viscosity, length })
+}
+
 /// The cases of a study, or `None` for an unknown name.
 pub fn study(name: &str, size: Size, backends: &[BackendKind]) -> Option<Vec<Case>> {
     Some(match name {
@@ -341,6 +376,7 @@ pub fn study(name: &str, size: Size, backends: &[BackendKind]) -> Option<Vec<Cas
             hydrostatic(size, backends),
             diffusion(size, backends),
             gravity_current(size, backends),
+            taylor_green(size, backends),
         ]
         .concat(),
         "dam-break" => dam_break(size, backends),
@@ -348,6 +384,7 @@ pub fn study(name: &str, size: Size, backends: &[BackendKind]) -> Option<Vec<Cas
         "hydrostatic" => hydrostatic(size, backends),
         "diffusion" => diffusion(size, backends),
         "gravity-current" => gravity_current(size, backends),
+        "taylor-green" => taylor_green(size, backends),
         _ => return None,
     })
 }
