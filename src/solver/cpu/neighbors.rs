@@ -135,6 +135,15 @@ impl Search {
         }
     }
 
+    /// Whether any of the cells around the cell of `xi` holds a particle of `cells`: one
+    /// walk of the cell ranges, without looking at a particle (where it is false, a search
+    /// from anywhere in that cell finds nothing).
+    pub fn any_around(&self, cells: &CellIndex, xi: [f64; 3]) -> bool {
+        let mut any = false;
+        self.for_each_range(cells, xi, |lo, hi, _| any |= lo < hi);
+        any
+    }
+
     /// For each cell (by key), whether any of the cells around it holds a particle of
     /// `cells`: where not, a search there finds nothing and can be skipped.
     pub fn occupied_around(&self, cells: &CellIndex) -> Vec<bool> {
@@ -533,7 +542,8 @@ mod tests {
 
     /// `find_neighbors` (both compiled copies) lists exactly what `for_each_neighbor`
     /// visits, in the same order, with the same r, on grids with and without periodic axes,
-    /// also with periods of one, two and three cells.
+    /// also with periods of one, two and three cells; `any_around` and `occupied_around`
+    /// agree, and where they say no, there is no neighbour.
     #[test]
     fn find_neighbors_matches_for_each_neighbor() {
         let support = 0.1;
@@ -585,6 +595,8 @@ mod tests {
                 if !near[grid.key(xi) as usize] {
                     search.for_each_neighbor(&other_cells, &others, xi, |j, _, _| panic!("{xi:?} has neighbour {j}"));
                 }
+                // The per-cell test the wall pass skips searches by is the table's.
+                assert_eq!(search.any_around(&other_cells, xi), near[grid.key(xi) as usize], "{xi:?}");
                 // Where the scan claims the image, it has the exact r^2 of every candidate.
                 search.for_each_range(&cells, xi, |lo, hi, side| {
                     let mut r2 = vec![0.0; hi - lo];

@@ -12,6 +12,8 @@
 //!   the pressure force is minus the gradient of their elastic energies together: the walls
 //!   store energy while compressed and give it back, and create none.
 //!
+//! Walls with no fluid around their cell skip the neighbour search (their sums are zero).
+//!
 //! Both give phi_w, the Shepard average of the fluid's phi (so a wall is neither a source
 //! nor a sink of snow), and the ghost velocity v_w = -(sum_f v_f W_wf)/sum_f W_wf that makes
 //! the wall no-slip in the viscous term.
@@ -52,11 +54,23 @@ pub fn wall_pressure(
     );
     chunks.into_par_iter().enumerate().for_each(|(c, (wall_p, wall_rho, wall_vel, wall_phi, wall_volume))| {
         let mut pairs = Pairs::default();
+        // Walls are sorted by cell: whether any fluid is around a cell is asked once per
+        // cell, and the walls of a cell with none (most of a large scene's) skip the search.
+        // They come out as a search that found nothing would leave them.
+        let mut cell = (u32::MAX, false);
         let walls = wall_p.iter_mut().zip(wall_rho.iter_mut().zip(wall_vel.iter_mut().zip(wall_phi.iter_mut().zip(wall_volume))));
         for (k, (pw, (rw, (vw, (fw, volw))))) in walls.enumerate() {
             let xw = wall_pos[c * CHUNK + k];
             pairs.clear();
-            search.find_neighbors(fluid_cells, pos, coords, xw, &mut pairs);
+            let key = params.grid.key(xw);
+            if key != cell.0 {
+                cell = (key, search.any_around(fluid_cells, xw));
+            }
+            if cell.1 {
+                search.find_neighbors(fluid_cells, pos, coords, xw, &mut pairs);
+            } else {
+                pairs.close_empty();
+            }
             let (mut sw, mut spw, mut srw, mut sv, mut sphi) = (0.0, 0.0, [0.0; 3], [0.0; 3], 0.0);
             for n in pairs.range(0) {
                 let (f, r) = (pairs.j[n] as usize, pairs.r[n]);
