@@ -1,8 +1,9 @@
-// Coulomb friction of the bed (mirrors src/solver/cpu/basal_friction.rs): per fluid
-// particle near a wall, the geometric bed normal n = unit(sum_w -dW/dr e_iw), the normal
-// load a_n = max(0, a_w . n) from the walls' pressure force a_w, the slip the step reaches
-// without friction u = v_t + dt a_t, and the friction -min(mu a_n, |u|/dt) u/|u| added to
-// acc. The step's dt is clock.dt, or the last step's when a batch has reached its end
+// Coulomb and Voellmy friction of the bed (mirrors src/solver/cpu/basal_friction.rs): per
+// fluid particle near a wall, the geometric bed normal n = unit(sum_w -dW/dr e_iw), the
+// normal load a_n = max(0, a_w . n) from the walls' pressure force a_w, the bed area per
+// unit mass b = max(0, b_w . n) from the same force at unit pressures, the slip the step
+// reaches without friction u = v_t + dt a_t, and the friction
+// -min(mu a_n + b rho (g/xi) |u|^2, |u|/dt) u/|u| added to acc. The step's dt is clock.dt, or the last step's when a batch has reached its end
 // (the evaluation is then repeated at the same state and must give the same friction);
 // before the first step there is none.
 
@@ -31,6 +32,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let ci = cell_coord(xi);
     var push = vec3<f32>(0.0);
     var normal = vec3<f32>(0.0);
+    var area = vec3<f32>(0.0);
     for (var o = first_neighbor_offset(); has_neighbor_offset(o); o = next_neighbor_offset(o)) {
         let c = neighbor_cell(ci, o);
         let walls = wall_range(c);
@@ -43,6 +45,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let dw = kernel_dw(r);
                 let s = wall[w];
                 push += pressure_pair(dw, e, 1.0 / di.x, di.y, di.z, s.rho.z, s.rho.x, s.vel_p.w, 0.0);
+                area += pressure_pair(dw, e, 1.0 / di.x, di.y, 1.0, s.rho.z, s.rho.x, 1.0, 0.0);
                 normal -= dw * e;
             }
         }
@@ -52,12 +55,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let n = normal / len;
     let v4 = vel[i];
     let a4 = acc[i];
-    let load = max(dot(push, n) / particle_mass(v4.w), 0.0);
+    let m = particle_mass(v4.w);
+    let load = max(dot(push, n) / m, 0.0);
+    let bed_area = max(dot(area, n) / m, 0.0);
     let v = v4.xyz;
     let a = a4.xyz;
     let u = (v - dot(v, n) * n) + dt * (a - dot(a, n) * n);
     let slip = length(u);
     if (slip <= 0.0) { return; }
-    let mag = min(P.friction * load, slip / dt);
+    let mag = min(P.friction * load + P.turbulent_drag * bed_area * di.y * slip * slip, slip / dt);
     acc[i] = vec4<f32>(a - mag * u / slip, a4.w);
 }

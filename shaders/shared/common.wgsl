@@ -66,8 +66,8 @@ struct Params {
     shift_cap: f32,   // the largest shift of one step [m]
     per_phase: u32,   // 1: each particle's own Tait stiffness rest c0^2 / gamma (numerics.stiffness)
     reference_density: f32, // rho of the ambient whose hydrostatic pressure the force leaves out; 0: none
-    _pad1: u32,       // to a multiple of 16 bytes
-    _pad2: u32,
+    turbulent_drag: f32, // Voellmy's g / xi of the bed (basal_friction.wgsl); 0: none
+    _pad2: u32,       // to a multiple of 16 bytes
 }
 
 // Wall particle state written by wall_pressure.wgsl: ghost velocity and pressure in

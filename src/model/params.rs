@@ -124,6 +124,10 @@ pub struct Params {
     /// `solver::cpu::basal_friction`).
     #[serde(skip_serializing_if = "super::is_zero")]
     pub friction: f64,
+    /// Voellmy's turbulent part of the bed friction, g / xi [1/m] (g the scene's full
+    /// gravity, xi `walls.voellmy_xi`): the basal shear stress over rho u^2. 0: none.
+    #[serde(default, skip_serializing_if = "super::is_zero")]
+    pub turbulent_drag: f64,
     /// Rest volume of every particle [m^3] (1 / lattice kernel sum).
     pub volume0: f64,
     /// Mass of every fluid particle [kg].
@@ -142,6 +146,12 @@ pub struct Params {
 }
 
 impl Params {
+    /// Whether the bed has a friction law (Coulomb, Voellmy's turbulent part, or both): the
+    /// `basal_friction` pass runs only then.
+    pub fn bed_friction(&self) -> bool {
+        self.friction > 0.0 || self.turbulent_drag > 0.0
+    }
+
     pub fn kernel(&self) -> Kernel {
         Kernel::new(self.kernel, self.h, self.dimensions)
     }

@@ -284,6 +284,14 @@ pub struct Walls {
     /// the bed's whole tangential stress. See `solver::cpu::basal_friction`.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub friction: f64,
+    /// Voellmy's turbulent friction coefficient xi [m/s^2] of the bed: beside the Coulomb
+    /// part, a basal shear stress rho g u^2 / xi that grows with the square of the slip
+    /// speed u (the Voellmy law of RAMMS and AvaFrame's com1DFA; practitioners calibrate mu
+    /// and xi together, xi typically 400-4000 m/s^2 for snow avalanches). A layer h deep on a
+    /// slope theta then slides at most at sqrt(xi h (sin(theta) - mu cos(theta))). 0: no
+    /// turbulent part (the default). Needs `slip = "free-slip"`, like `friction`.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub voellmy_xi: f64,
 }
 
 /// Terrain from a digital elevation model (see [`super::terrain`] for the axes: x east,

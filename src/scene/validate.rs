@@ -196,6 +196,10 @@ pub(super) fn validate(s: &Scene) -> Check {
         }
     }
     range("walls.friction", s.walls.friction, 0.0, 10.0, false, "Coulomb coefficient tan(delta) of the bed; 0 is frictionless, snow on snow 0.15-0.6")?;
+    range("walls.voellmy_xi", s.walls.voellmy_xi, 0.0, 1e6, false, "Voellmy's turbulent friction coefficient xi in m/s^2; 0 is none, snow avalanches 400-4000")?;
+    if s.walls.voellmy_xi > 0.0 && s.walls.slip != Slip::FreeSlip {
+        return Err("walls.voellmy_xi: a Voellmy bed is the walls' whole tangential stress; set walls.slip = \"free-slip\" (no-slip would hold the fluid at the wall whatever the friction)".into());
+    }
     if s.walls.friction > 0.0 && s.walls.slip != Slip::FreeSlip {
         return Err("walls.friction: a Coulomb bed is the walls' whole tangential stress; set walls.slip = \"free-slip\" (no-slip would hold the fluid at the wall whatever the friction)".into());
     }
@@ -242,6 +246,9 @@ pub(super) fn validate(s: &Scene) -> Check {
         }
         if s.terrain.is_some() {
             return Err("terrain: the thesis formulation only knows its box; remove [terrain] or use formulation = \"powder\"".into());
+        }
+        if s.walls.voellmy_xi > 0.0 {
+            return Err("walls.voellmy_xi: the thesis formulation's walls stop particles and have no friction law; remove walls.voellmy_xi or use formulation = \"powder\"".into());
         }
         if s.walls.friction > 0.0 {
             return Err("walls.friction: the thesis formulation's walls stop particles and have no friction law; remove walls.friction or use formulation = \"powder\"".into());

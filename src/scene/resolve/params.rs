@@ -91,6 +91,11 @@ pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Param
         periodic: d.periodic,
         slip: scene.walls.slip,
         friction: scene.walls.friction,
+        turbulent_drag: if scene.walls.voellmy_xi > 0.0 {
+            g.iter().map(|c| c * c).sum::<f64>().sqrt() / scene.walls.voellmy_xi
+        } else {
+            0.0
+        },
         volume0,
         mass: rho0 * volume0,
         laplacian_factor: kernel.laplacian_lattice_factor(dx),

@@ -312,7 +312,7 @@ impl CpuSolver {
             }
         }
         // Last: the friction limits the slip every other term produces.
-        if prm.friction > 0.0 {
+        if prm.bed_friction() {
             basal_friction::basal_friction(prm, dt, &fluid, &wall, &self.lists, &mut self.acc);
             self.clock.mark("basal_friction");
         }

@@ -74,9 +74,11 @@ pub struct GpuParams {
     pub shift_cap: f32,
     /// 1: each particle's own Tait stiffness (`numerics.stiffness = "per-phase"`).
     pub per_phase: u32,
-    /// The block's size to a multiple of 16 bytes, as WGSL rounds a uniform struct.
+    /// rho of the ambient whose hydrostatic pressure the force leaves out (0: none).
     pub reference_density: f32,
-    pub _pad1: u32,
+    /// Voellmy's turbulent bed friction g / xi [1/m] (0: none).
+    pub turbulent_drag: f32,
+    /// The block's size to a multiple of 16 bytes, as WGSL rounds a uniform struct.
     pub _pad2: u32,
 }
 
@@ -163,7 +165,7 @@ impl GpuParams {
             shift_cap: (crate::solver::cpu::shifting::MAX_SHIFT * p.dx) as f32,
             per_phase: p.per_phase_stiffness as u32,
             reference_density: p.reference_density as f32,
-            _pad1: 0,
+            turbulent_drag: p.turbulent_drag as f32,
             _pad2: 0,
         }
     }

@@ -254,7 +254,7 @@ impl GpuSolver {
         } else {
             None
         };
-        let basal_friction = if params.friction > 0.0 {
+        let basal_friction = if params.bed_friction() {
             Some(make(
                 "basal_friction",
                 "main",
