@@ -16,8 +16,9 @@ pub enum Error {
     Diverged(String),
     /// A check found a curve outside its band. Exit status 1.
     CheckFailed(String),
-    /// SIGINT: the log was finished properly. Exit status 130.
-    Interrupted,
+    /// SIGINT or SIGTERM (the signal's number): the log was finished properly. Exit status
+    /// 128 + the signal (130, 143).
+    Interrupted(i32),
     /// A bug in powder itself. Exit status 1.
     Internal(String),
 }
@@ -28,7 +29,7 @@ impl Error {
         match self {
             Error::Input(_) | Error::Gpu(_) | Error::Io(_) => 2,
             Error::Diverged(_) | Error::CheckFailed(_) | Error::Internal(_) => 1,
-            Error::Interrupted => 130,
+            Error::Interrupted(signal) => 128 + signal,
         }
     }
 
@@ -43,7 +44,7 @@ impl fmt::Display for Error {
         match self {
             Error::Input(m) | Error::Gpu(m) | Error::Io(m) | Error::Diverged(m) => f.write_str(m),
             Error::CheckFailed(m) => f.write_str(m),
-            Error::Interrupted => f.write_str("interrupted by SIGINT; the log was finished"),
+            Error::Interrupted(signal) => write!(f, "interrupted by {}; the log was finished", crate::simulate::signals::name(*signal)),
             Error::Internal(m) => write!(f, "internal error (please report): {m}"),
         }
     }

@@ -272,31 +272,44 @@ fn long_dam_break(dir: &Path, log: &str, extra: &[&str]) -> Command {
     cmd
 }
 
-/// SIGINT finishes the log properly (summary, outcome `interrupted`) and exits 130. The
-/// signal is sent once the log holds three complete frames: by then the SIGINT handler is
-/// installed (it is set before the first step, src/simulate/mod.rs), whatever the machine's
-/// speed. The finished log keeps every frame and sample that was on disk at the signal (a
-/// handler that truncated or rewrote the log would lose them).
-#[test]
-fn sigint_finishes_the_log() {
+/// SIGINT and SIGTERM (what Slurm sends at a job's time limit) finish the log properly
+/// (summary, outcome `interrupted` naming the signal) and exit 128 + the signal (130, 143).
+/// The signal is sent once the log holds three complete frames: by then the handlers are
+/// installed (they are set before the first step, src/simulate/signals.rs), whatever the
+/// machine's speed. The finished log keeps every frame and sample that was on disk at the
+/// signal (a handler that truncated or rewrote the log would lose them).
+fn a_signal_finishes_the_log(signal: &str, code: i32) {
     let dir = tempfile::tempdir().unwrap();
     let err_path = dir.path().join("int.err");
     let mut run = Running::spawn(long_dam_break(dir.path(), "int.mcap", &[]).stderr(std::fs::File::create(&err_path).unwrap()));
     let log_path = dir.path().join("int.mcap");
     let (seen, seen_diags) = wait_for_frames(&mut run, &log_path, 3);
-    let killed = Command::new("kill").args(["-INT", &run.id().to_string()]).status().unwrap();
+    let killed = Command::new("kill").args([&format!("-{signal}"), &run.id().to_string()]).status().unwrap();
     assert!(killed.success());
     // Measured: the run ends within one step of the signal (well under a second); 120 s
-    // fires only if SIGINT is ignored.
+    // fires only if the signal is ignored.
     let status = run.wait(std::time::Duration::from_secs(120));
     let err = std::fs::read_to_string(&err_path).unwrap();
-    assert_eq!(status.code(), Some(130), "{err}");
+    assert_eq!(status.code(), Some(code), "{err}");
+    assert!(err.contains(&format!("interrupted by SIG{signal}")), "{err}");
     let log = LogReader::open(&log_path).unwrap();
     assert!(log.has_summary(), "{err}");
-    assert_eq!(log.metadata("powder.outcome").unwrap()["status"], "interrupted");
+    let outcome = log.metadata("powder.outcome").unwrap();
+    assert_eq!(outcome["status"], "interrupted");
+    assert_eq!(outcome["reason"], format!("SIG{signal}"));
     let times = log.frame_times().unwrap();
     assert!(times.len() >= seen.len() && times[..seen.len()] == seen[..], "frames {seen:?} on disk before the signal, {times:?} after");
     assert!(log.diagnostics().unwrap().len() >= seen_diags, "{seen_diags} diagnostics on disk before the signal");
+}
+
+#[test]
+fn sigint_finishes_the_log() {
+    a_signal_finishes_the_log("INT", 130);
+}
+
+#[test]
+fn sigterm_finishes_the_log() {
+    a_signal_finishes_the_log("TERM", 143);
 }
 
 /// One line on stderr, exit 2, no panic, naming `expect`.

@@ -8,7 +8,7 @@ use clap::{Parser, Subcommand};
 #[derive(Parser, Debug)]
 #[command(name = "powder", version, about, long_about = None)]
 #[command(after_help = "Exit status: 0 success; 1 diverged run or failed check; 2 unusable input \
-(bad scene, unreadable log, no GPU); 130 interrupted (the log is finished).")]
+(bad scene, unreadable log, no GPU); 130 / 143 interrupted by SIGINT / SIGTERM (the log is finished).")]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,

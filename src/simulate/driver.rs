@@ -107,7 +107,7 @@ pub fn run_with_tap(
     let (status, reason) = match &result {
         Ok(_) => ("completed", String::new()),
         Err(Error::Diverged(m)) => ("diverged", m.clone()),
-        Err(Error::Interrupted) => ("interrupted", "SIGINT".to_string()),
+        Err(Error::Interrupted(signal)) => ("interrupted", super::signals::name(*signal).to_string()),
         Err(e) => ("failed", e.to_string()),
     };
     outcome.insert("status".to_string(), status.to_string());
@@ -178,7 +178,7 @@ fn run_inner(
     for (target, frame) in sample_times(res.end_time, res.diagnostics_every, res.frame_every) {
         while t < target {
             if interrupt.load(Ordering::SeqCst) {
-                return Err(Error::Interrupted);
+                return Err(Error::Interrupted(super::signals::received()));
             }
             let remaining = target - t;
             let guess = if last_dt > 0.0 { (remaining / last_dt).ceil() as u32 } else { 1 };

@@ -6,6 +6,7 @@
 pub mod driver;
 mod live;
 mod progress;
+pub mod signals;
 
 use progress::Bar;
 use crate::record::{LogWriter, WriterOptions};
@@ -17,7 +18,7 @@ use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 /// `powder simulate` on the command line.
 #[derive(clap::Args, Debug)]
@@ -116,12 +117,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     };
 
     let interrupt = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupt.clone();
-        // A second handler cannot be installed in one process; that only happens in tests
-        // that call `run` twice, where SIGINT is not used.
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-    }
+    signals::install(&interrupt);
     let bar = Bar::new(res.end_time, res.fluid_particles, args.quiet);
     let started = std::time::Instant::now();
     let result = match live.as_mut() {
