@@ -50,12 +50,27 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
     for want in ["base", "cubic-spline", "h-1.6dx", "cfl-0.125", "laminar", "thesis"] {
         assert!(variants.contains(&want), "{want} missing from {variants:?}");
     }
-    // The errors are the validation tests' measures: the diffusion error falls with
-    // resolution (second order expected, >1 required), the dam break stays within the
-    // dam-break test's 10 % bound at these coarse resolutions plus margin.
+    // The errors are the validation tests' measures. The diffusion error falls with
+    // resolution, at the order its central Laplacian gives: measured 0.0117 at 10 across and
+    // 0.0054 at 14, order 2.31 (CPU, this machine; deterministic). Above 1.5: an error
+    // that falls only at first order (an inconsistent discretisation of the mixing term)
+    // fails it, which "falls at all" would let through.
     let d = rows(&v, "diffusion");
-    let base: Vec<f64> = d.iter().filter(|r| r["variant"] == "base").map(|r| r["error"].as_f64().unwrap()).collect();
-    assert!(base[1] < base[0], "diffusion error falls with resolution: {base:?}");
+    let base: Vec<(f64, f64)> = d.iter().filter(|r| r["variant"] == "base").map(|r| (r["spacing"].as_f64().unwrap(), r["error"].as_f64().unwrap())).collect();
+    assert_eq!(base.len(), 2, "{base:?}");
+    assert!(base[1].1 < base[0].1, "diffusion error falls with resolution: {base:?}");
+    let order = (base[0].1 / base[1].1).ln() / (base[0].0 / base[1].0).ln();
+    assert!(order > 1.5, "diffusion error order {order:.2} (measured 2.31): {base:?}");
+    // The dam break's front error (the slab, T <= 1.2, a/8 and a/10) stays within the
+    // dam-break test's 10 % bound: measured 8.2 % and 8.0 % (base), 8.1 % (cubic spline),
+    // 8.6 % (h = 1.6 dx), 8.0 % (cfl 0.125, laminar); a wrong wall or pressure term gives
+    // tens of percent. The seed thesis's formulation is the exception, measured 16.9 %: the
+    // study exists to show that, so it is bounded on its own, at 25 %.
+    for r in rows(&v, "dam-break") {
+        let (e, thesis) = (r["error"].as_f64().unwrap(), r["variant"] == "thesis");
+        let bound = if thesis { 0.25 } else { 0.10 };
+        assert!(e < bound, "dam-break {} at n = {}: front error {:.1} % (bound {:.0} %)", r["variant"], r["across"], e * 100.0, bound * 100.0);
+    }
     // The gravity current's error is |Fr/0.5 - 1|: a front that moved and is not faster
     // than Benjamin allows by half (at H/8 and T = 1.5 the fit is rough).
     for r in rows(&v, "gravity-current") {
@@ -67,15 +82,16 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
         assert!(gc.contains(&want), "{want} missing from {gc:?}");
     }
     // The Taylor-Green vortex's largest speed against its exact decay, at L/16 to t = 0.2 s:
-    // the default smoothing ratio's particle noise (measured 54 %) is several times the
-    // example's h/dx = 2 (8.6 %), the trade the study exists to show; a study whose
-    // variants did not change the scene, or a score that ignored the noise, fails here.
+    // the default kernel and smoothing ratio's particle noise (measured 54 %) is several
+    // times the example's cubic spline at h/dx = 2 (6.7 %; Wendland C2 at 2: 8.6 %), the
+    // trade the study exists to show; a study whose variants did not change the scene, or a
+    // score that ignored the noise, fails here.
     let tg: Vec<(&str, f64)> = rows(&v, "taylor-green").iter().map(|r| (r["variant"].as_str().unwrap(), r["error"].as_f64().unwrap())).collect();
     let score = |name: &str| tg.iter().filter(|(v, _)| *v == name).map(|&(_, e)| e).last().unwrap_or_else(|| panic!("{name} missing from {tg:?}"));
-    for want in ["base", "h-2.5dx", "no-shifting"] {
+    for want in ["base", "wendland-c2", "no-shifting"] {
         assert!(score(want) < 0.2, "taylor-green {want}: largest-speed error {}", score(want));
     }
-    assert!(score("h-1.3dx") > 3.0 * score("base"), "the smoothing ratio's trade: {tg:?}");
+    assert!(score("defaults") > 3.0 * score("base"), "the smoothing ratio's trade: {tg:?}");
     let md = std::fs::read_to_string(dir.path().join("out/bench.md")).unwrap();
     assert!(md.contains("| variant | backend | n |") && md.contains("observed convergence order"));
     assert!(md.contains("2-D against the periodic slab") && md.contains("| cpu | 8 | 8.0 |"), "the 2-D/slab ratios: {md}");

@@ -188,18 +188,20 @@ fn shifting_keeps_a_dam_break_front_and_its_mass() {
     assert!(gain < 0.15, "shifting added {:.1} % to the dam break's energy", 100.0 * gain);
 }
 
-/// The bundled vortex (examples/taylor_green.toml: shifting, h/dx = 2, 50 per L) to
-/// t = 2 L/U, and the same at the default h/dx = 1.3: what the example's smoothing ratio
-/// buys. The largest speed is a single particle's, so it carries the noise of the kernel
-/// sums on a disordered distribution (the pressure error is rho c0^2 times the sums'
-/// relative error). Measured (CPU reference): worst deviation of the largest speed from
-/// U exp(-8 pi^2 nu t / L^2) 7.7 % at h/dx = 2, 45 % at 1.3; kinetic energy within 3.0 % of
-/// the exact decay at h/dx = 2 (it decays slightly too slowly: the wider kernel smooths the
-/// vortex). Bounds: 10 % and 5 % for the example (the issue asks 2 % of the largest speed:
-/// not met, README "Particle shifting"), and more than three times that noise at 1.3, so
-/// the example's comment and the bench's trade fail here if either stops holding.
+/// The bundled vortex (examples/taylor_green.toml: shifting, the cubic spline at h/dx = 2,
+/// 50 per L) to t = 2 L/U, and the same with the default kernel and smoothing ratio
+/// (Wendland C2 at 1.3): what the example's kernel buys. The largest speed is a single
+/// particle's, so it carries the noise of the kernel sums on a disordered distribution (the
+/// pressure error is rho c0^2 times the sums' relative error). Measured (CPU reference):
+/// worst deviation of the largest speed from U exp(-8 pi^2 nu t / L^2) 3.2 % (at t = 0.3,
+/// the start's acoustic transient; 2.1 % from t = 0.5), 45 % with the defaults; kinetic
+/// energy within 1.5 % of the exact decay. Bounds: 5 % and 3 % for the example (Wendland C2
+/// at h/dx = 2 gives 7.7 % and 3.0 %, so a kernel mix-up fails; the issue asks 2 % of the
+/// largest speed: not met, README "Particle shifting"), and more than five times the
+/// example's noise with the defaults, so the example's comment and the bench's trade fail
+/// here if either stops holding.
 #[test]
-fn the_example_vortex_keeps_its_largest_speed_within_ten_percent() {
+fn the_example_vortex_keeps_its_largest_speed_within_five_percent() {
     let worst = |text: &str| {
         let d = curve(Which::Cpu, text);
         assert!((d.last().unwrap().t - 2.0).abs() < 1e-9, "ran to the end");
@@ -210,15 +212,15 @@ fn the_example_vortex_keeps_its_largest_speed_within_ten_percent() {
     };
     let example = scene_text("taylor_green.toml", &[]);
     let (speed, energy) = worst(&example);
-    let narrow = scene_text("taylor_green.toml", &[("smoothing_ratio = 2.0", "smoothing_ratio = 1.3")]);
+    let narrow = scene_text("taylor_green.toml", &[("kernel = \"cubic-spline\"\nsmoothing_ratio = 2.0", "")]);
     let (speed_narrow, _) = worst(&narrow);
     eprintln!(
-        "taylor_green.toml: largest speed within {:.1} %, kinetic energy within {:.1} %; at h/dx = 1.3 the largest speed within {:.1} %",
+        "taylor_green.toml: largest speed within {:.1} %, kinetic energy within {:.1} %; with the default kernel the largest speed within {:.1} %",
         100.0 * speed,
         100.0 * energy,
         100.0 * speed_narrow
     );
-    assert!(speed < 0.10, "largest speed off the exact decay by {:.1} %", 100.0 * speed);
-    assert!(energy < 0.05, "kinetic energy off the exact decay by {:.1} %", 100.0 * energy);
-    assert!(speed_narrow > 3.0 * speed, "h/dx = 1.3: {:.1} % against {:.1} %", 100.0 * speed_narrow, 100.0 * speed);
+    assert!(speed < 0.05, "largest speed off the exact decay by {:.1} %", 100.0 * speed);
+    assert!(energy < 0.03, "kinetic energy off the exact decay by {:.1} %", 100.0 * energy);
+    assert!(speed_narrow > 5.0 * speed, "defaults: {:.1} % against {:.1} %", 100.0 * speed_narrow, 100.0 * speed);
 }

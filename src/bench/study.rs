@@ -80,7 +80,7 @@ pub const STUDIES: [(&str, &str); 7] = [
     ("hydrostatic", "tank at rest: resolution, CFL, backend"),
     ("diffusion", "Fick mixing of a phi step vs erf: resolution, mixture terms, backend"),
     ("gravity-current", "2-D lock exchange vs Benjamin's Fr = 1/2: resolution, reference pressure, the conservative pressure force, dissipation, backend"),
-    ("taylor-green", "Taylor-Green vortex (Re 100) vs its exact decay: resolution, smoothing ratio, shifting, backend"),
+    ("taylor-green", "Taylor-Green vortex (Re 100) vs its exact decay: resolution, kernel and smoothing ratio, shifting, backend"),
 ];
 
 const DAM_BREAK: &str = include_str!("../../examples/dam_break.toml");
@@ -340,8 +340,9 @@ fn gravity_current(size: Size, backends: &[BackendKind]) -> Vec<Case> {
 
 /// The Taylor-Green vortex (examples/taylor_green.toml) at L/n, to t = 0.2 s (smoke) or
 /// 2 L/U: the largest speed against its exact decay, the trade the smoothing ratio makes
-/// between the particles' noise and the kernel's smoothing of the vortex, and what
-/// shifting is worth.
+/// between the particles' noise and the kernel's smoothing of the vortex (the example's cubic
+/// spline at h/dx = 2 against the default Wendland C2 at 1.3, and Wendland C2 at 2), and
+/// what shifting is worth.
 fn taylor_green(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     use crate::model::Shifting;
     let base = parse(TAYLOR_GREEN, "examples/taylor_green.toml");
@@ -354,8 +355,15 @@ fn taylor_green(size: Size, backends: &[BackendKind]) -> Vec<Case> {
         s
     };
     let variants: Vec<Variant> = vec![
-        ("h-1.3dx", |s| s.numerics.smoothing_ratio = 1.3, None),
-        ("h-2.5dx", |s| s.numerics.smoothing_ratio = 2.5, None),
+        (
+            "defaults",
+            |s| {
+                s.numerics.kernel = KernelKind::default();
+                s.numerics.smoothing_ratio = 1.3;
+            },
+            None,
+        ),
+        ("wendland-c2", |s| s.numerics.kernel = KernelKind::WendlandC2, None),
         ("no-shifting", |s| s.numerics.shifting = Shifting::None, None),
     ];
     // The field's peak speed is 1 m/s (its expressions' amplitude).
