@@ -55,9 +55,13 @@ fn the_gully_avalanche_stops_in_the_valley_and_maps_its_peaks() {
     // Stopped: measured 1.5e-5 of the peak; the valley floor still tilts 1.7 degrees
     // eastwards, below the bed's 27, so nothing keeps it going.
     assert!(end.kinetic_energy < 1e-3 * ke_max, "still moving at 2 s: {} J", end.kinetic_energy);
-    // In the valley, short of the grid's east edge (1.2 m): measured 1.01 m; a point mass
-    // from the cirque (0.38 m above the valley) on a mu = 0.5 bed runs 0.76 m.
-    assert!(end.front_position > 0.6 && end.front_position < 1.15, "front at {} m", end.front_position);
+    // In the valley, short of the grid's east edge (1.2 m): measured 1.007 m; a point mass
+    // from the cirque (0.38 m above the valley) on a mu = 0.5 bed runs 0.76 m. The CPU
+    // reference is deterministic (the same front, 1.007 m, in three runs here), so the
+    // bound is the measured value +-3 % (0.03 m, two particle spacings): room for another
+    // machine's rounding and a particle-scale shift, where the former 0.6-1.15 m let the
+    // front move by 0.4 m.
+    assert!((end.front_position - 1.007).abs() < 0.03, "front at {} m, measured 1.007 m", end.front_position);
 
     let o = Command::new(env!("CARGO_BIN_EXE_powder"))
         .args(["peaks", "gully.mcap", "--path", "0.17,0.4;0.6,0.4;1.1,0.45", "--threshold", "50"])
@@ -85,6 +89,10 @@ fn the_gully_avalanche_stops_in_the_valley_and_maps_its_peaks() {
     assert!(at(&ppr, 0.17, 0.4) > 0.0 && at(&ppr, 0.8, 0.42) > 0.0);
     assert_eq!(at(&ppr, 0.6, 0.05), 0.0);
     let runout: f64 = out.lines().find(|l| l.contains("core runout")).and_then(|l| l.split("s = ").nth(1)).and_then(|s| s.split(' ').next()).and_then(|s| s.parse().ok()).expect("a runout line");
-    // Along the path from the cirque; measured 0.90 m.
-    assert!(runout > 0.5 && runout < 1.0, "runout {runout} m along the path");
+    // Along the path from the cirque; measured 0.8977 m (CPU reference, deterministic). The
+    // runout is the farthest reached cell's place along the path, so it moves in steps of
+    // about a cell (0.02 m); +-0.03 m (3 %) is that step and a half: it allows the farthest
+    // cell to change by one, and catches what the front bound above does for the maps (a
+    // wrong threshold, a cell misplaced on the grid, a shorter or longer run).
+    assert!((runout - 0.8977).abs() < 0.03, "runout {runout} m along the path, measured 0.898 m");
 }

@@ -63,10 +63,10 @@ fn curve(which: Which, text: &str, name: &str) -> Vec<Diagnostics> {
 }
 
 /// Conservative: over 3 s (about 60 wall-to-wall sound crossings, 6 000 steps) the total
-/// energy (walls' elastic energy included) stays within 1 % of its start (measured: 0.1 %,
-/// the same at cfl 0.1, so it is not the time step) and the kinetic energy never exceeds
-/// its start. Adami, the same box: the kinetic energy grows x6 by 0.7 s (measured; the run
-/// then diverges), the energy source the tank at rest showed. (Adami walls with the
+/// energy (walls' elastic energy included) stays within 1 % of its start (measured: 0.14 %,
+/// about the same at cfl 0.1, so it is not the time step) and the kinetic energy never
+/// exceeds its start. Adami, the same box: the kinetic energy grows x10.9 by 0.7 s
+/// (measured; the run then diverges), the energy source the tank at rest showed. (Adami walls with the
 /// variational pairs still grow x4; Adami pairs with summation walls drift +9 % in 3 s:
 /// both parts had to change.)
 #[test]
@@ -137,8 +137,8 @@ fn settled(d: &[Diagnostics], mgh: f64, from: f64) -> (f64, f64) {
 }
 
 /// The tank without any dissipation, conservative force, 3 s: the total energy holds with
-/// gravity and a free surface too. Measured: total-energy drift after the ramp 1.7e-4
-/// M g H (bound 1e-3, the issue's); kinetic energy at most 3.2e-4 M g H (bound 1e-3): the
+/// gravity and a free surface too. Measured: total-energy drift after the ramp 1.8e-4
+/// M g H (bound 1e-3, the issue's); kinetic energy at most 3.5e-4 M g H (bound 1e-3): the
 /// sound the ramp excites rings undamped, the floor pressure swinging by +-5 % of rho g H.
 /// With the adami force the same tank diverges by 1.6 s (a particle through a wall).
 #[test]
@@ -151,12 +151,15 @@ fn a_tank_at_rest_keeps_its_energy_with_the_conservative_force() {
 }
 
 /// The issue's tank at rest: conservative force with the Riemann dissipation, no artificial
-/// viscosity, 10 s. Measured: kinetic energy at most 1.04e-4 M g H from 0.5 s on (the
-/// sloshing the ramp excites, being damped), below 1e-4 from 2 s and 6e-7 M g H at 10 s;
-/// the total energy falls by 4.9e-4 M g H (what the dissipation takes) and never rises;
-/// floor pressure 4.4 % of rho g H low. Bounds: 2e-4 M g H from 0.5 s and the issue's 1e-4
-/// from 2 s (its bound, "after the ramp", holds from 2 s on, not from the ramp's end),
-/// 1e-5 M g H at the end (16x), the issue's 1e-3 M g H for the drift, and 7 % for the
+/// viscosity, 10 s. Measured (CPU reference, this machine, be832f2): kinetic energy at most
+/// 9.96e-5 M g H from 0.5 s on (the sloshing the ramp excites, being damped), 4.3e-5 from
+/// 2 s and 8.1e-7 M g H at 10 s; the total energy falls by 5.1e-4 M g H (what the
+/// dissipation takes) and never rises; floor pressure 5.1 % of rho g H low (earlier
+/// measurements, before later changes to the scheme: 1.04e-4, 4.6e-5, 6e-7, 4.9e-4, 4.4 %).
+/// Bounds: 2e-4 M g H from 0.5 s and the issue's 1e-4 from 2 s (its bound, "after the
+/// ramp", holds from 2 s with margin; from 0.5 s the measured 9.96e-5 meets it by 0.4 %,
+/// too close to assert), 1e-5 M g H
+/// at the end (12x), the issue's 1e-3 M g H for the drift, and 7 % for the
 /// floor: the issue's 2 % is not met (only the first fluid layer reads low, the bulk is
 /// within ~1 %; the adami force with artificial viscosity reads -1.9 % here), see README,
 /// "Energy budget".
@@ -181,9 +184,12 @@ fn a_tank_at_rest_settles_with_the_riemann_dissipation() {
 
 /// The GPU (f32) against the CPU reference (f64) on the closed box with the conservative
 /// force, with and without the Riemann dissipation, to 0.25 s (the collision, before the
-/// chaotic sloshing separates the two): kinetic, internal and total energy within 1 % of the
-/// starting energy at every sample (measured 0.05 %): the wall pressure, the pair forms, the
-/// dissipation and the energy reduction agree.
+/// chaotic sloshing separates the two): kinetic, internal and total energy within 0.2 % of
+/// the starting energy at every sample (measured on lavapipe: 0.029 % without dissipation,
+/// 0.002 % with the Riemann dissipation; 0.05 % before). 0.2 %, 7x the measured: f32
+/// rounding over the collision on any adapter, while a term one backend computes
+/// differently must stay below it to pass (the former 1 % allowed 30x the measured): the
+/// wall pressure, the pair forms, the dissipation and the energy reduction agree.
 #[test]
 fn gpu_matches_the_cpu_reference_with_the_conservative_force() {
     for dissipation in ["none", "riemann"] {
@@ -191,16 +197,18 @@ fn gpu_matches_the_cpu_reference_with_the_conservative_force() {
         let (gpu, cpu) = (curve(Which::Gpu, &text, "gpu"), curve(Which::Cpu, &text, "cpu"));
         assert_eq!(gpu.len(), cpu.len());
         let e0 = cpu[0].total_energy;
+        let mut worst: f64 = 0.0;
         for (a, b) in gpu.iter().zip(&cpu) {
             for (name, x, y) in [
                 ("kinetic", a.kinetic_energy, b.kinetic_energy),
                 ("internal", a.internal_energy, b.internal_energy),
                 ("total", a.total_energy, b.total_energy),
             ] {
-                assert!((x - y).abs() <= 0.01 * e0, "{dissipation}, t = {}: {name} energy GPU {x} vs CPU {y}", a.t);
+                worst = worst.max((x - y).abs() / e0);
+                assert!((x - y).abs() <= 0.002 * e0, "{dissipation}, t = {}: {name} energy GPU {x} vs CPU {y}", a.t);
             }
         }
-        eprintln!("{dissipation}: GPU and CPU agree; total energy at 0.25 s {:.4e} of {e0:.4e}", cpu.last().unwrap().total_energy);
+        eprintln!("{dissipation}: GPU and CPU agree to {:.3} % of E0; total energy at 0.25 s {:.4e} of {e0:.4e}", worst * 100.0, cpu.last().unwrap().total_energy);
     }
 }
 

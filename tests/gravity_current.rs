@@ -129,6 +129,7 @@ fn the_lock_exchange_runs_near_benjamins_speed() {
     eprintln!("Fr: {fr:.3} with h/dx = 1.6 and the reference, {fr0:.3} with the defaults");
     assert!((0.39..=0.52).contains(&fr), "Fr = {fr:.3} (Benjamin: 0.5)");
     assert!(fr0 < fr - 0.05, "the numerics should matter: {fr0:.3} with the defaults, {fr:.3} with h/dx = 1.6 and the reference");
+    eprintln!("fastest particle {:.2} U", with.iter().map(|s| s.max_speed).fold(0.0, f64::max) / u);
     for s in &with {
         assert!(s.max_speed < 2.0 * u, "t = {}: {} m/s against U = {u:.3}", s.t, s.max_speed);
     }
@@ -191,8 +192,13 @@ fn the_buoyancy_form_keeps_the_energy_of_an_inviscid_box() {
 }
 
 /// The GPU runs the same scheme: the buoyancy form, its share of the energy and the
-/// Riemann dissipation along the walls' normal (measured at 0.1 s: kinetic energy 7.2e-7, internal energy 4.9e-8). Bounds: f32
-/// against f64 over 900 steps of a noisy flow.
+/// Riemann dissipation along the walls' normal (measured at 0.1 s, lavapipe: kinetic energy
+/// 7.2e-7, internal energy 4.9e-8 relative). Bounds: 1e-4 and 1e-6, about 140x and 20x the
+/// measured, room for another f32 adapter's rounding over 900 steps of a noisy flow (the
+/// two have not separated by 0.1 s: the difference is rounding, not chaos). A term that
+/// differs between the backends (the buoyancy form, the reference pressure, the wall
+/// dissipation) would have to move the energies by less than that over 900 steps to pass;
+/// the former 1e-2 and 1e-5 let through differences 10 000x and 200x the measured.
 #[test]
 fn gpu_follows_the_cpu_reference_for_the_lock_exchange() {
     let text = lock(20, 1.1, true, 0.3);
@@ -201,7 +207,7 @@ fn gpu_follows_the_cpu_reference_for_the_lock_exchange() {
     let ke = (g.kinetic_energy - c.kinetic_energy).abs() / c.kinetic_energy;
     let ie = (g.internal_energy - c.internal_energy).abs() / c.internal_energy;
     eprintln!("GPU against CPU at {} s: kinetic energy {ke:.2e}, internal {ie:.2e}", c.t);
-    assert!(ke < 1e-2 && ie < 1e-5, "t = {}: kinetic energy {ke:.2e}, internal {ie:.2e}", c.t);
+    assert!(ke < 1e-4 && ie < 1e-6, "t = {}: kinetic energy {ke:.2e}, internal {ie:.2e}", c.t);
 }
 
 /// A stream sliding along a free-slip floor keeps its speed (measured: within 0.6 % over
@@ -240,6 +246,8 @@ diagnostics_every = 0.05
 "#;
     let d = run(Which::Cpu, text);
     let m = d[0].total_mass;
+    let worst = d.iter().map(|s| (2.0 * s.kinetic_energy / m).sqrt() / 0.15 - 1.0).fold(0.0, |w: f64, e| if e.abs() > w.abs() { e } else { w });
+    eprintln!("stream: rms speed at most {:+.2} % from 0.15 m/s", worst * 100.0);
     for s in &d {
         let u = (2.0 * s.kinetic_energy / m).sqrt();
         assert!((u / 0.15 - 1.0).abs() < 0.01, "t = {}: rms speed {u:.4} m/s of 0.15", s.t);

@@ -65,12 +65,14 @@ fn pressure_profile_is_hydrostatic_in_2d() {
     eprintln!("worst layer deviation {:.3} % of rho g H", worst * 100.0);
     assert!(worst < 0.03, "pressure profile deviates by {:.2} % of rho g H", worst * 100.0);
 
-    // Mass: every particle keeps its mass, so the total is exact to the f32 sum's rounding.
+    // Mass: every particle keeps its mass, so the recorded total never changes (measured:
+    // bit for bit, the same masses summed in the same order every sample; a particle lost
+    // or a mass that is updated changes it), and it is n m to the f32 sum's rounding.
     let diags = log.diagnostics().unwrap();
     let m0 = diags[0].total_mass;
     let expect = p.mass * n as f64;
-    for d in &diags {
-        assert!(((d.total_mass - m0) / m0).abs() < 1e-6, "mass drifted at t={}", d.t);
-    }
+    let drift = diags.iter().map(|d| ((d.total_mass - m0) / m0).abs()).fold(0.0, f64::max);
+    eprintln!("mass: largest change {drift:.1e} over {} samples; total vs n m {:+.1e}", diags.len(), (m0 - expect) / expect);
+    assert!(diags.iter().all(|d| d.total_mass == m0), "mass changed by up to {drift:.1e}");
     assert!(((m0 - expect) / expect).abs() < 1e-5, "total mass {m0} vs {expect}");
 }

@@ -34,6 +34,8 @@ fn a_translating_layer_has_its_known_peaks_in_every_cell() {
         assert!(text.starts_with("ncols 10\nnrows 5\nxllcorner 600000\nyllcorner 5100000\ncellsize 0.01\n"), "{text}");
         let r = Dem::parse_asc(text.as_bytes()).unwrap();
         assert_eq!((r.ncols, r.nrows, r.cellsize, r.xllcorner, r.yllcorner), (grid.ncols, grid.nrows, grid.cellsize, grid.xllcorner, grid.yllcorner));
+        let worst = r.heights.iter().map(|v| (v / want - 1.0).abs()).fold(0.0, f64::max);
+        eprintln!("core {key}: worst cell {:+.2} % from {want}", worst * 100.0);
         for (i, v) in r.heights.iter().enumerate() {
             assert!((v / want - 1.0).abs() < tol, "{key} cell {i}: {v}, expected {want}");
         }

@@ -45,17 +45,16 @@ fn a_full_disk_fails_before_the_first_step() {
     let dir = tempfile::tempdir().unwrap();
     let o = powder(dir.path(), &["simulate", &tiny(), "-o", "/dev/full", "--backend", "cpu"]);
     assert_fails(&o, 2, &["/dev/full", "No space left on device"]);
-    // The same for the other writers.
+    // The same for the other writers: one line each, as for simulate (inspect prints its
+    // summary on stdout before the CSV write fails; only stderr is the message).
     let o = powder(dir.path(), &["simulate", &tiny(), "-o", "run.mcap", "--backend", "cpu", "-q"]);
     assert!(o.status.success());
-    for args in [
-        &["inspect", "run.mcap", "--csv", "/dev/full"][..],
-        &["golden", "run.mcap", "-o", "/dev/full"][..],
+    for (args, what) in [
+        (&["inspect", "run.mcap", "--csv", "/dev/full"][..], "cannot write /dev/full"),
+        (&["golden", "run.mcap", "-o", "/dev/full"][..], "cannot write golden /dev/full"),
     ] {
         let o = powder(dir.path(), args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(!err.contains("panicked") && err.lines().count() <= 2, "{args:?}: {err}");
+        assert_fails(&o, 2, &[what, "No space left on device"]);
     }
 }
 
@@ -198,7 +197,7 @@ fn no_adapter_says_how_to_get_one() {
     assert!(o.status.success(), "the CPU reference needs no adapter");
 }
 
-/// The memory estimates behind the refusals are within a factor 2 of what the solvers then
+/// The memory estimates behind the refusals are within 0.8x to 2.5x of what the solvers then
 /// hold (an estimate far off would refuse scenes that fit, or let through ones that do not).
 #[test]
 fn memory_estimates_match_the_solvers() {
@@ -217,11 +216,20 @@ fn memory_estimates_match_the_solvers() {
         let mut cpu = CpuSolver::new(&res);
         let _ = cpu.advance(0.0, 1.0, 1);
         let (est, real) = (CpuSolver::estimate_bytes(&plan) as f64, cpu.memory_bytes() as f64);
-        eprintln!("{name}: CPU estimate {est} vs {real} bytes");
-        assert!(est >= 0.5 * real && est <= 2.5 * real, "{name}: CPU estimate {est} vs {real} bytes");
+        eprintln!("{name}: CPU estimate {est} vs {real} bytes ({:.2}x)", est / real);
+        // Measured (CPU, 2-core development machine; byte counts, deterministic): 0.87x on
+        // the dam break (the plan's whole blocks overcount its fluid by 20 %, yet the
+        // estimate is 13 % short of what the solver holds), 2.17x on the slide (its block is
+        // half below the plane, which the plan does not subtract); the GPU path's (lavapipe)
+        // 1.43x and 2.39x. The lower bound, 0.8, is the dangerous side: an estimate that
+        // forgot a per-particle array (the neighbour lists, a force buffer) falls below it
+        // and would let through scenes that do not fit; 2.5x above would refuse scenes that
+        // fit by more than the slide's own margin.
+        assert!(est >= 0.8 * real && est <= 2.5 * real, "{name}: CPU estimate {est} vs {real} bytes");
         let g = GpuSolver::new(GpuContext::new().unwrap(), &res).unwrap();
         let (est, real) = (GpuSolver::estimate_bytes(&plan) as f64, g.memory_bytes() as f64);
-        assert!(est >= 0.5 * real && est <= 2.5 * real, "{name}: GPU estimate {est} vs {real} bytes");
+        eprintln!("{name}: GPU estimate {est} vs {real} bytes ({:.2}x)", est / real);
+        assert!(est >= 0.8 * real && est <= 2.5 * real, "{name}: GPU estimate {est} vs {real} bytes");
         eprintln!("{name}: plan {plan:?}, placed {fluid} fluid + {wall} wall; GPU {real:.0} B");
     }
 }

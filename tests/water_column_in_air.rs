@@ -200,13 +200,13 @@ fn per_phase_stiffness_changes_nothing_for_one_phase() {
 
 /// Water at rest under air in a closed tank (0.4 m wide, 0.1 m of water under 0.1 m of air,
 /// H/10, gravity ramped over 0.1 s, 3 s): the water stays at rest, kinetic energy below
-/// 1e-4 M g H from 2.5 s on (measured 4.9e-5 at 3 s, 1.0e-4 at 2 s, 3.3e-4 at 0.6 s: the
-/// ramp's sound, ringing down), and the total energy never rises by more than 1e-4 of itself between samples
-/// once gravity is on. The air next to the water does move: its fastest particle runs at
-/// 0.2-0.5 m/s, because the impedance-weighted pressure hands it a thousandth of the
-/// water's hydrostatic pressure over the kernel's reach, as much as its own weight (README,
-/// "Open"; measured up to 0.68 m/s); the bound here, sqrt(g H) = 1 m/s, only catches a
-/// blow-up.
+/// 1e-4 M g H from 2.5 s on (measured 6.2e-5 at most from 2.5 s; before, 4.9e-5 at 3 s,
+/// 1.0e-4 at 2 s, 3.3e-4 at 0.6 s: the ramp's sound, ringing down), and the total energy
+/// never rises by more than 1e-4 of itself between samples once gravity is on. The air next
+/// to the water does move: its fastest particle runs at 0.2-0.5 m/s, because the
+/// impedance-weighted pressure hands it a thousandth of the water's hydrostatic pressure
+/// over the kernel's reach, as much as its own weight (README, "Open"; measured up to
+/// 0.70 m/s, 0.68 before); the bound here, sqrt(g H) = 1 m/s, only catches a blow-up.
 #[test]
 fn water_at_rest_under_air_stays_at_rest() {
     let text = r#"
