@@ -44,12 +44,21 @@ impl fmt::Display for Error {
         match self {
             Error::Input(m) | Error::Gpu(m) | Error::Io(m) | Error::Diverged(m) => f.write_str(m),
             Error::CheckFailed(m) => f.write_str(m),
-            Error::Interrupted(signal) => write!(f, "interrupted by {}; the log was finished", crate::simulate::signals::name(*signal)),
+            Error::Interrupted(signal) => write!(f, "interrupted by {}; the log was finished", signal_name(*signal)),
             Error::Internal(m) => write!(f, "internal error (please report): {m}"),
         }
     }
 }
 
 impl std::error::Error for Error {}
+
+/// A stopping signal's name, as the log's outcome and the error line say it.
+pub fn signal_name(signal: i32) -> &'static str {
+    match signal {
+        libc::SIGTERM => "SIGTERM",
+        libc::SIGINT => "SIGINT",
+        _ => "a signal",
+    }
+}
 
 pub type Result<T> = std::result::Result<T, Error>;

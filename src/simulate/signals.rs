@@ -40,9 +40,5 @@ pub fn received() -> i32 {
 
 /// The signal's name, as the log's outcome and the error line say it.
 pub fn name(signal: i32) -> &'static str {
-    match signal {
-        SIGTERM => "SIGTERM",
-        SIGINT => "SIGINT",
-        _ => "a signal",
-    }
+    crate::error::signal_name(signal)
 }
