@@ -28,6 +28,15 @@ fn vec3(key: &str, v: [f64; 3]) -> Check {
     Ok(())
 }
 
+/// The bed friction laws the scene switches on, by key: Coulomb's (`walls.friction`) and
+/// Voellmy's turbulent part (`walls.voellmy_xi`), which need the same walls.
+fn bed_laws(s: &Scene) -> impl Iterator<Item = (&'static str, &'static str)> {
+    [("walls.friction", "Coulomb", s.walls.friction), ("walls.voellmy_xi", "Voellmy", s.walls.voellmy_xi)]
+        .into_iter()
+        .filter(|&(_, _, v)| v > 0.0)
+        .map(|(key, law, _)| (key, law))
+}
+
 pub(super) fn validate(s: &Scene) -> Check {
     let d = &s.domain;
     if d.dimensions != 2 && d.dimensions != 3 {
@@ -197,11 +206,10 @@ pub(super) fn validate(s: &Scene) -> Check {
     }
     range("walls.friction", s.walls.friction, 0.0, 10.0, false, "Coulomb coefficient tan(delta) of the bed; 0 is frictionless, snow on snow 0.15-0.6")?;
     range("walls.voellmy_xi", s.walls.voellmy_xi, 0.0, 1e6, false, "Voellmy's turbulent friction coefficient xi in m/s^2; 0 is none, snow avalanches 400-4000")?;
-    if s.walls.voellmy_xi > 0.0 && s.walls.slip != Slip::FreeSlip {
-        return Err("walls.voellmy_xi: a Voellmy bed is the walls' whole tangential stress; set walls.slip = \"free-slip\" (no-slip would hold the fluid at the wall whatever the friction)".into());
-    }
-    if s.walls.friction > 0.0 && s.walls.slip != Slip::FreeSlip {
-        return Err("walls.friction: a Coulomb bed is the walls' whole tangential stress; set walls.slip = \"free-slip\" (no-slip would hold the fluid at the wall whatever the friction)".into());
+    for (key, law) in bed_laws(s) {
+        if s.walls.slip != Slip::FreeSlip {
+            return Err(format!("{key}: a {law} bed is the walls' whole tangential stress; set walls.slip = \"free-slip\" (no-slip would hold the fluid at the wall whatever the friction)"));
+        }
     }
     for (i, p) in s.walls.plane.iter().enumerate() {
         vec3(&format!("walls.plane[{i}].point"), p.point)?;
@@ -247,11 +255,8 @@ pub(super) fn validate(s: &Scene) -> Check {
         if s.terrain.is_some() {
             return Err("terrain: the thesis formulation only knows its box; remove [terrain] or use formulation = \"powder\"".into());
         }
-        if s.walls.voellmy_xi > 0.0 {
-            return Err("walls.voellmy_xi: the thesis formulation's walls stop particles and have no friction law; remove walls.voellmy_xi or use formulation = \"powder\"".into());
-        }
-        if s.walls.friction > 0.0 {
-            return Err("walls.friction: the thesis formulation's walls stop particles and have no friction law; remove walls.friction or use formulation = \"powder\"".into());
+        if let Some((key, _)) = bed_laws(s).next() {
+            return Err(format!("{key}: the thesis formulation's walls stop particles and have no friction law; remove {key} or use formulation = \"powder\""));
         }
         if n.pressure_force != PressureForce::default() {
             return Err("numerics.pressure_force: the thesis formulation's walls stop particles and push with no pressure; remove numerics.pressure_force or use formulation = \"powder\"".into());
