@@ -93,6 +93,14 @@ fn parse(text: &str, name: &str) -> Scene {
     crate::scene::parse(text, name).expect("bundled scenes parse (tests/cli.rs runs them)")
 }
 
+/// `base` at particle spacing `dx` (the spacing given, any particle count dropped).
+fn at_spacing(base: &Scene, dx: f64) -> Scene {
+    let mut s = base.clone();
+    s.resolution.spacing = Some(dx);
+    s.resolution.particles = None;
+    s
+}
+
 /// Makes a periodic z axis `layers` spacings deep (domain and fluid blocks alike).
 fn slab(scene: &mut Scene, dx: f64, layers: u32) {
     let depth = dx * layers as f64;
@@ -158,10 +166,8 @@ fn dam_break(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     let base = parse(DAM_BREAK, "examples/dam_break.toml");
     let a = base.fluid[0].max[0] - base.fluid[0].min[0];
     let make = move |n: u32| {
-        let mut s = base.clone();
         let dx = a / n as f64;
-        s.resolution.spacing = Some(dx);
-        s.resolution.particles = None;
+        let mut s = at_spacing(&base, dx);
         // 8 layers: the support 2h at smoothing ratio 1.6 spans 6.4 of them.
         slab(&mut s, dx, 8);
         s
@@ -195,12 +201,7 @@ fn dimensions(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     let flat = parse(DAM_BREAK_2D, "examples/dam_break_2d.toml");
     let slab_base = parse(DAM_BREAK, "examples/dam_break.toml");
     let a = flat.fluid[0].max[0] - flat.fluid[0].min[0];
-    let at = |base: &Scene, n: u32| {
-        let mut s = base.clone();
-        s.resolution.spacing = Some(a / n as f64);
-        s.resolution.particles = None;
-        s
-    };
+    let at = |base: &Scene, n: u32| at_spacing(base, a / n as f64);
     let t_of = |big_t: f64| big_t / (2.0 * 9.81 / a).sqrt();
     let (series, until) = match size {
         Size::Smoke => (vec![8], t_of(1.2)),
@@ -225,10 +226,8 @@ fn hydrostatic(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     let depth = base.fluid[0].max[1] - base.fluid[0].min[1];
     let end_time = base.output.end_time;
     let make = move |n: u32| {
-        let mut s = base.clone();
         let dx = depth / n as f64;
-        s.resolution.spacing = Some(dx);
-        s.resolution.particles = None;
+        let mut s = at_spacing(&base, dx);
         slab(&mut s, dx, 6);
         s
     };
@@ -311,12 +310,7 @@ fn gravity_current(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     let depth = base.domain.max[1] - base.domain.min[1];
     let m = base.mixture.as_ref().expect("the lock exchange is a mixture");
     let reduced_gravity = 9.81 * (m.snow_density - m.air_density) / m.snow_density;
-    let make = move |n: u32| {
-        let mut s = base.clone();
-        s.resolution.spacing = Some(depth / n as f64);
-        s.resolution.particles = None;
-        s
-    };
+    let make = move |n: u32| at_spacing(&base, depth / n as f64);
     let variants: Vec<Variant> = vec![
         ("no-reference", |s| s.numerics.reference_pressure = ReferencePressure::None, None),
         ("conservative", |s| s.numerics.pressure_force = PressureForce::Conservative, None),
@@ -348,12 +342,7 @@ fn taylor_green(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     let base = parse(TAYLOR_GREEN, "examples/taylor_green.toml");
     let length = base.domain.max[0] - base.domain.min[0];
     let viscosity = base.material.viscosity;
-    let make = move |n: u32| {
-        let mut s = base.clone();
-        s.resolution.spacing = Some(length / n as f64);
-        s.resolution.particles = None;
-        s
-    };
+    let make = move |n: u32| at_spacing(&base, length / n as f64);
     let variants: Vec<Variant> = vec![
         (
             "defaults",
