@@ -3,9 +3,10 @@
 // normal load a_n = max(0, a_w . n) from the walls' pressure force a_w, the bed area per
 // unit mass b = max(0, b_w . n) from the same force at unit pressures, the slip the step
 // reaches without friction u = v_t + dt a_t, and the friction
-// -min(mu a_n + b rho (g/xi) |u|^2, |u|/dt) u/|u| added to acc. The step's dt is clock.dt, or the last step's when a batch has reached its end
-// (the evaluation is then repeated at the same state and must give the same friction);
-// before the first step there is none.
+// -min(mu a_n + b rho (g/xi) |u|^2, |u|/dt) u/|u| added to acc. The step's dt is
+// clock.dt, or the last step's when a batch has reached its end (the evaluation is then
+// repeated at the same state and must give the same friction); before the first step
+// there is none.
 
 #import common
 #import kernel

@@ -107,7 +107,7 @@ pub fn run_with_tap(
     let (status, reason) = match &result {
         Ok(_) => ("completed", String::new()),
         Err(Error::Diverged(m)) => ("diverged", m.clone()),
-        Err(Error::Interrupted(signal)) => ("interrupted", super::signals::name(*signal).to_string()),
+        Err(Error::Interrupted(signal)) => ("interrupted", crate::error::signal_name(*signal).to_string()),
         Err(e) => ("failed", e.to_string()),
     };
     outcome.insert("status".to_string(), status.to_string());

@@ -24,7 +24,7 @@ pub fn install(flag: &Arc<AtomicBool>) {
         };
         // SAFETY: the action only stores to atomics, which is async-signal-safe.
         if let Err(e) = unsafe { signal_hook::low_level::register(signal, action) } {
-            eprintln!("powder: warning: cannot handle {} ({e}); it will kill the run without finishing the log", name(signal));
+            eprintln!("powder: warning: cannot handle {} ({e}); it will kill the run without finishing the log", crate::error::signal_name(signal));
         }
     }
 }
@@ -36,9 +36,4 @@ pub fn received() -> i32 {
         0 => SIGINT,
         s => s,
     }
-}
-
-/// The signal's name, as the log's outcome and the error line say it.
-pub fn name(signal: i32) -> &'static str {
-    crate::error::signal_name(signal)
 }
