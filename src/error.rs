@@ -16,6 +16,9 @@ pub enum Error {
     Diverged(String),
     /// A check found a curve outside its band. Exit status 1.
     CheckFailed(String),
+    /// Members of a sweep failed (each named with its reason; the others completed). Exit
+    /// status 1.
+    MembersFailed(String),
     /// SIGINT or SIGTERM (the signal's number): the log was finished properly. Exit status
     /// 128 + the signal (130, 143).
     Interrupted(i32),
@@ -28,7 +31,7 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input(_) | Error::Gpu(_) | Error::Io(_) => 2,
-            Error::Diverged(_) | Error::CheckFailed(_) | Error::Internal(_) => 1,
+            Error::Diverged(_) | Error::CheckFailed(_) | Error::MembersFailed(_) | Error::Internal(_) => 1,
             Error::Interrupted(signal) => 128 + signal,
         }
     }
@@ -43,7 +46,7 @@ impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Error::Input(m) | Error::Gpu(m) | Error::Io(m) | Error::Diverged(m) => f.write_str(m),
-            Error::CheckFailed(m) => f.write_str(m),
+            Error::CheckFailed(m) | Error::MembersFailed(m) => f.write_str(m),
             Error::Interrupted(signal) => write!(f, "interrupted by {}; the log was finished", signal_name(*signal)),
             Error::Internal(m) => write!(f, "internal error (please report): {m}"),
         }

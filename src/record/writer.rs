@@ -130,8 +130,9 @@ impl LogWriter {
         resolved_scene_json: &str,
         options: WriterOptions,
     ) -> Result<LogWriter> {
-        // Read access too: finish() reorders the summary in place.
-        let file = crate::output::create(path, options.overwrite, "-o", &[], true)?;
+        // Read access too: finish() reorders the summary in place. Locked while it is
+        // written, so a sweep tells a running member from a killed one.
+        let file = crate::output::create_locked(path, options.overwrite, "-o", &[], true)?;
         let write_options = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .chunk_size(None)
