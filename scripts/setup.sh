@@ -13,6 +13,14 @@ if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1; then
     DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq mesa-vulkan-drivers libvulkan1 >/dev/null
 fi
 
+# Slurm and munge, for the throwaway single-node cluster of tests/sweep_slurm.rs; needs root.
+if ! command -v slurmctld >/dev/null 2>&1 && { [ "$(id -u)" = 0 ] || sudo -n true 2>/dev/null; }; then
+    SUDO=""
+    [ "$(id -u)" = 0 ] || SUDO="sudo"
+    echo "setup: installing Slurm (slurm-wlm, munge) for tests/sweep_slurm.rs" >&2
+    $SUDO bash scripts/slurm_cluster.sh install
+fi
+
 echo "setup: installing Python test dependencies (tests/python/requirements.txt)" >&2
 python3 -m pip install -q --disable-pip-version-check -r tests/python/requirements.txt
 

@@ -17,7 +17,8 @@
 //!    algorithm, the uniform grid they share, and the factory that picks one.
 //! 6. Pictures and viewers of logs: [`render`], then [`replay`] (the Rerun viewer).
 //! 7. The commands: [`simulate`] (the pipeline: solver -> log, with the run loop, the
-//!    progress bar and the live viewer tap), [`inspect`], [`check`], [`peaks`], [`bench`].
+//!    progress bar and the live viewer tap), [`inspect`], [`check`], [`peaks`], [`bench`],
+//!    [`sweep`] (ensembles of `powder` runs and their probability maps).
 //! 8. [`cli`]: parses the command line and dispatches.
 //!
 //! `tests/layering.rs` reads every `crate::` path in `src/` and fails on an import that
@@ -40,12 +41,13 @@ pub mod replay;
 pub mod scene;
 pub mod simulate;
 pub mod solver;
+pub mod sweep;
 
 pub use error::{Error, Result};
 
 /// The modules from the ground floor up: a module may use the modules before it, never
 /// one after it (checked by `tests/layering.rs`).
-pub const LAYERS: [&str; 17] = [
+pub const LAYERS: [&str; 18] = [
     "error", "output", "memory", "draw", "device", "model", "scene", "record", "solver", "render", "replay", "simulate",
-    "inspect", "check", "peaks", "bench", "cli",
+    "inspect", "check", "peaks", "bench", "sweep", "cli",
 ];

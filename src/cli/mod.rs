@@ -33,6 +33,9 @@ pub enum Command {
     Replay(crate::replay::ReplayArgs),
     /// Measure speed against accuracy: a named study of scenes, resolutions and options.
     Bench(crate::bench::BenchArgs),
+    /// Ensembles: expand a sweep file into member scenes and run them here (--local J) or as
+    /// a Slurm job array (--slurm); `sweep status DIR`, `sweep collect DIR`.
+    Sweep(crate::sweep::SweepArgs),
 }
 
 /// Parses the command line and runs it; returns the process exit status.
@@ -92,5 +95,6 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Replay(a) => crate::replay::run(&a),
         Command::Peaks(a) => crate::peaks::run(&a),
         Command::Bench(a) => crate::bench::run(&a),
+        Command::Sweep(a) => crate::sweep::run(&a),
     }
 }

@@ -71,16 +71,21 @@ impl Raster {
     /// A map of the field: each cell a square of pixels (north up, east right), viridis
     /// over [0, max], cells without flow white, with the title and a labelled colour bar.
     pub fn draw_png(&self, title: &str, unit: &str, path: &Path) -> Result<()> {
+        self.draw_png_over(title, unit, self.max(), path)
+    }
+
+    /// [`Raster::draw_png`] with the colour bar over [0, `hi`] (1 for a probability map,
+    /// whatever its largest cell).
+    pub fn draw_png_over(&self, title: &str, unit: &str, hi: f64, path: &Path) -> Result<()> {
         let px = (640 / self.ncols.max(1)).clamp(1, 16).min((480 / self.nrows.max(1)).clamp(1, 16));
         let (mw, mh) = (self.ncols * px, self.nrows * px);
         let (left, top, bar) = (10, 30, 90);
         let mut c = Canvas::new((left + mw + bar + 10).max(360), top + mh.max(120) + 20);
         c.text(left, 8, title, [0, 0, 0]);
-        let hi = self.max();
         for r in 0..self.nrows {
             for col in 0..self.ncols {
                 let v = self.values[r * self.ncols + col];
-                let rgb = if v > 0.0 && hi > 0.0 { viridis(v / hi) } else { [255, 255, 255] };
+                let rgb = if v > 0.0 && hi > 0.0 { viridis((v / hi).min(1.0)) } else { [255, 255, 255] };
                 c.rect(left + col * px, top + r * px, left + (col + 1) * px, top + (r + 1) * px, rgb);
             }
         }
