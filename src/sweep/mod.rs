@@ -52,7 +52,8 @@ pub struct RunArgs {
     /// Run J members at a time on this machine (the default, with J = 1).
     #[arg(long, value_name = "J", conflicts_with = "slurm")]
     pub local: Option<usize>,
-    /// Write a Slurm job-array script (DIR/sweep.sbatch) and submit it with sbatch.
+    /// Write a Slurm job-array script (DIR/sweep.sbatch) and submit it with sbatch (where
+    /// sbatch is on PATH; elsewhere the script is written and the command to submit it said).
     #[arg(long)]
     pub slurm: bool,
     /// With --slurm: write the script and the job list, submit nothing.
@@ -134,6 +135,15 @@ fn run_sweep(a: &RunArgs) -> Result<()> {
         let script = slurm::write_script(&study, &indices, res.throttle, res)?;
         if a.dry_run {
             println!("{} of {n} members need work -> {} (job list {}); submit it with: sbatch {}", work.len(), script.display(), dir.join(study::JOBS).display(), script.display());
+            return Ok(());
+        }
+        if !slurm::available() && !a.wait {
+            println!(
+                "{} of {n} members need work -> {}; sbatch is not on PATH here, so nothing was submitted: submit it from a Slurm login node with: sbatch {}",
+                work.len(),
+                script.display(),
+                script.display()
+            );
             return Ok(());
         }
         let id = slurm::submit(&script, a.wait)?;

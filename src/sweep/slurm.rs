@@ -44,6 +44,11 @@ pub fn write_script(study: &Study, indices: &[usize], throttle: Option<u32>, res
     Ok(path)
 }
 
+/// Whether `sbatch` can be run here (it is on PATH).
+pub fn available() -> bool {
+    std::env::var_os("PATH").is_some_and(|p| std::env::split_paths(&p).any(|d| d.join("sbatch").is_file()))
+}
+
 /// Submits the script; `wait` blocks until every task has ended (`sbatch --wait`).
 /// Returns the job id.
 pub fn submit(script: &Path, wait: bool) -> Result<String> {
