@@ -10,31 +10,11 @@ use std::process::{Command, Output};
 
 use serde_json::Value;
 
-/// A small 2-D dam break (about 150 particles): 0.5 s is about 4500 steps, a second or two
-/// on one core, long enough to be killed midway.
-const BASE: &str = r#"name = "sweep_base"
-[domain]
-dimensions = 2
-min = [0.0, 0.0]
-max = [0.12, 0.08]
-[gravity]
-vector = [0.0, -9.81]
-[material]
-density = 1000.0
-viscosity = 1.0e-6
-[[fluid]]
-min = [0.0, 0.0]
-max = [0.04, 0.06]
-[walls]
-slip = "free-slip"
-[resolution]
-spacing = 0.004
-[numerics]
-artificial_viscosity = 0.02
-[output]
-end_time = 0.5
-frame_every = 0.05
-"#;
+/// tests/data/tiny_dam_break_2d.toml: a small 2-D dam break (about 150 particles) whose
+/// 0.5 s take a second or two on one core, long enough to be killed midway.
+fn base() -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/tiny_dam_break_2d.toml")).unwrap()
+}
 
 fn powder(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_powder")).args(args).current_dir(dir).output().expect("powder runs")
@@ -74,7 +54,7 @@ fn scene_json(path: &Path) -> Value {
 #[test]
 fn a_grid_of_two_by_three_values_gives_six_scenes_that_differ_only_in_those_keys() {
     let d = tempfile::tempdir().unwrap();
-    write(d.path(), "base.toml", BASE);
+    write(d.path(), "base.toml", &base());
     write(
         d.path(),
         "grid.toml",
@@ -121,7 +101,7 @@ fn a_grid_of_two_by_three_values_gives_six_scenes_that_differ_only_in_those_keys
 #[test]
 fn a_seeded_latin_hypercube_gives_the_same_members_twice_and_another_seed_others() {
     let d = tempfile::tempdir().unwrap();
-    write(d.path(), "base.toml", BASE);
+    write(d.path(), "base.toml", &base());
     let sweep = "base = \"base.toml\"\n[vary]\n\"walls.friction\" = { from = 0.1, to = 0.5 }\n\"material.viscosity\" = { from = 1e-6, to = 1e-4, spacing = \"log\" }\n[sampling]\nmethod = \"latin-hypercube\"\nmembers = 8\nseed = 42\n";
     write(d.path(), "a.toml", sweep);
     write(d.path(), "b.toml", &sweep.replace("seed = 42", "seed = 43"));
@@ -157,7 +137,7 @@ fn a_seeded_latin_hypercube_gives_the_same_members_twice_and_another_seed_others
 #[test]
 fn an_unknown_key_or_a_value_out_of_range_is_refused_with_one_line_before_anything_is_written() {
     let d = tempfile::tempdir().unwrap();
-    write(d.path(), "base.toml", BASE);
+    write(d.path(), "base.toml", &base());
     for (vary, expect) in [
         ("\"walls.frictoin\" = [0.1, 0.2]", "unknown field `frictoin`"),
         ("\"numerics.cfl\" = [0.2, -1.0]", "numerics.cfl = -1 is out of range"),
@@ -206,7 +186,7 @@ fn simulate_pid(log: &str) -> Option<i32> {
 #[test]
 fn killed_members_are_found_out_and_only_they_run_again() {
     let d = tempfile::tempdir().unwrap();
-    write(d.path(), "base.toml", BASE);
+    write(d.path(), "base.toml", &base());
     write(d.path(), "four.toml", "base = \"base.toml\"\nbackend = \"cpu\"\noutputs = [\"render\"]\n[vary]\n\"fluid[0].max\" = [[0.04, 0.06], [0.045, 0.06], [0.05, 0.06], [0.055, 0.06]]\n");
     let mut sweep = Command::new(env!("CARGO_BIN_EXE_powder"))
         .args(["sweep", "four.toml", "-o", "study", "--local", "4", "--quiet"])
@@ -263,7 +243,7 @@ fn killed_members_are_found_out_and_only_they_run_again() {
 #[test]
 fn a_diverged_member_is_failed_with_its_reason_and_runs_again_only_when_asked() {
     let d = tempfile::tempdir().unwrap();
-    write(d.path(), "base.toml", &BASE.replace("end_time = 0.5", "end_time = 0.05"));
+    write(d.path(), "base.toml", &base().replace("end_time = 0.5", "end_time = 0.05"));
     // A speed limit of 1 cm/s is passed within the first hundredths of a second of the
     // collapse: that member diverges by the scene's own guard.
     write(d.path(), "two.toml", "base = \"base.toml\"\nbackend = \"cpu\"\n[vary]\n\"numerics.max_speed\" = [100.0, 0.01]\n");

@@ -7,29 +7,6 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-const BASE: &str = r#"name = "slurm_base"
-[domain]
-dimensions = 2
-min = [0.0, 0.0]
-max = [0.12, 0.08]
-[gravity]
-vector = [0.0, -9.81]
-[material]
-density = 1000.0
-viscosity = 1.0e-6
-[[fluid]]
-min = [0.0, 0.0]
-max = [0.04, 0.06]
-[walls]
-slip = "free-slip"
-[resolution]
-spacing = 0.004
-[numerics]
-artificial_viscosity = 0.02
-[output]
-end_time = 0.1
-frame_every = 0.02
-"#;
 
 const SWEEP: &str = "base = \"base.toml\"\nbackend = \"cpu\"\n[vary]\n\"walls.friction\" = [0.0, 0.3]\n\"numerics.artificial_viscosity\" = [0.02, 0.05]\n[resources]\ncpus = 1\ntime = \"00:05:00\"\nthrottle = 2\n";
 
@@ -81,7 +58,8 @@ fn a_sweep_run_as_a_slurm_job_array_collects_to_the_local_executors_table() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
-    std::fs::write(d.path().join("base.toml"), BASE).unwrap();
+    let base = std::fs::read_to_string(repo().join("tests/data/tiny_dam_break_2d.toml")).unwrap();
+    std::fs::write(d.path().join("base.toml"), base.replace("end_time = 0.5", "end_time = 0.1")).unwrap();
     std::fs::write(d.path().join("four.toml"), SWEEP).unwrap();
 
     let o = powder(d.path(), &["sweep", "four.toml", "-o", "local", "--local", "2", "--quiet"], None);
