@@ -26,10 +26,10 @@ fn rows<'a>(v: &'a serde_json::Value, study: &str) -> Vec<&'a serde_json::Value>
 fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
     let dir = tempfile::tempdir().unwrap();
     let v = bench(dir.path(), &["validation", "--backend", "cpu"]);
-    // dam-break: 2 resolutions + 5 variants (thesis is CPU only); dimensions: 2-D and
+    // dam-break: 2 resolutions + 7 variants (thesis is CPU only); dimensions: 2-D and
     // slab at one resolution; hydrostatic 2 + 1; diffusion 2 + 1; gravity-current 2 + 3;
     // taylor-green 2 + 3.
-    assert_eq!(rows(&v, "dam-break").len(), 7);
+    assert_eq!(rows(&v, "dam-break").len(), 9);
     assert_eq!(rows(&v, "dimensions").len(), 2);
     assert_eq!(rows(&v, "hydrostatic").len(), 3);
     assert_eq!(rows(&v, "diffusion").len(), 3);
@@ -47,9 +47,23 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
         }
     }
     let variants: Vec<&str> = rows(&v, "dam-break").iter().map(|r| r["variant"].as_str().unwrap()).collect();
-    for want in ["base", "cubic-spline", "h-1.6dx", "cfl-0.125", "laminar", "thesis"] {
+    for want in ["base", "cubic-spline", "h-1.6dx", "cfl-0.125", "laminar", "thesis", "c0-5U", "c0-20U"] {
         assert!(variants.contains(&want), "{want} missing from {variants:?}");
     }
+    // The sound speed's trade at the middle resolution: half the default c0 takes fewer
+    // steps and compresses the fluid more, twice takes more and compresses it less (the
+    // density error as c0^-2; tests/sound_speed.rs measures the ratios).
+    let at_mid = |name: &str| -> (f64, f64, f64) {
+        let r = rows(&v, "dam-break").into_iter().filter(|r| r["variant"] == name).last().unwrap();
+        (r["sound_speed"].as_f64().unwrap(), r["steps"].as_f64().unwrap(), r["density_error_max"].as_f64().unwrap())
+    };
+    let mid = rows(&v, "dam-break").iter().filter(|r| r["variant"] == "c0-5U").map(|r| r["across"].clone()).next().unwrap();
+    let base = rows(&v, "dam-break").into_iter().find(|r| r["variant"] == "base" && r["across"] == mid).unwrap();
+    let b = (base["sound_speed"].as_f64().unwrap(), base["steps"].as_f64().unwrap(), base["density_error_max"].as_f64().unwrap());
+    let (lo, hi) = (at_mid("c0-5U"), at_mid("c0-20U"));
+    assert!((lo.0 / b.0 - 0.5).abs() < 1e-9 && (hi.0 / b.0 - 2.0).abs() < 1e-9, "c0: {lo:?} {b:?} {hi:?}");
+    assert!(lo.1 < b.1 && b.1 < hi.1, "steps: {lo:?} {b:?} {hi:?}");
+    assert!(lo.2 > b.2 && b.2 > hi.2 && hi.2 > 0.0, "density error: {lo:?} {b:?} {hi:?}");
     // The errors are the validation tests' measures. The diffusion error falls with
     // resolution, at the order its central Laplacian gives: measured 0.0117 at 10 across and
     // 0.0054 at 14, order 2.31 (CPU, this machine; deterministic). Above 1.5: an error
@@ -102,7 +116,7 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
         }
     }
     let csv = std::fs::read_to_string(dir.path().join("out/bench.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 25);
+    assert_eq!(csv.lines().count(), 1 + 27);
 }
 
 #[test]

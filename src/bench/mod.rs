@@ -103,6 +103,13 @@ pub struct RunResult {
     pub write_share: f64,
     pub error: f64,
     pub error_measure: String,
+    /// The run's sound speed c0 [m/s] (from the scene, or `sound_speed_factor` times the
+    /// speed scale), and the largest relative compression any sample saw: what the c0
+    /// bought.
+    #[serde(default)]
+    pub sound_speed: f64,
+    #[serde(default)]
+    pub density_error_max: f64,
     /// Mean seconds per step of each pass, from a few extra steps after the run.
     pub passes: Vec<(String, f64)>,
     pub pass_clock: String,
@@ -142,6 +149,7 @@ fn run_case(case: &Case, log_path: &Path) -> Result<RunResult> {
             reference::taylor_green_speed_error(&reader.diagnostics()?, speed, viscosity, length)
         }
     };
+    let density_error_max = reader.diagnostics()?.iter().map(|d| d.density_error_max).fold(0.0, f64::max);
     let p = &res.params;
     let particles = res.fluid_particles + res.wall_particles;
     Ok(RunResult {
@@ -168,6 +176,8 @@ fn run_case(case: &Case, log_path: &Path) -> Result<RunResult> {
         write_share: summary.write_seconds / wall.max(1e-9),
         error,
         error_measure: case.metric.name().into(),
+        sound_speed: p.c0,
+        density_error_max,
         passes: profile.as_ref().map(|c| c.passes.clone()).unwrap_or_default(),
         pass_clock: profile.map(|c| c.clock).unwrap_or_else(|| "none".into()),
     })
@@ -328,22 +338,24 @@ pub fn markdown(results: &[RunResult]) -> String {
         let rows: Vec<&RunResult> = results.iter().filter(|r| r.study == s).collect();
         let front = pareto_front(&rows);
         o.push_str(&format!("### {s}: {}\n\n", rows[0].error_measure));
-        o.push_str("| variant | backend | n | dx [m] | fluid | steps | wall s | particle-steps/s | B/particle | readback | log | error | Pareto |\n");
-        o.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+        o.push_str("| variant | backend | n | dx [m] | fluid | c0 [m/s] | steps | wall s | particle-steps/s | B/particle | readback | log | max density error | error | Pareto |\n");
+        o.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
         for (i, r) in rows.iter().enumerate() {
             o.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {:.2} | {} | {:.0} | {:.1} % | {:.1} % | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} | {:.2} | {} | {:.0} | {:.1} % | {:.1} % | {:.2} % | {} | {} |\n",
                 r.variant,
                 r.backend,
                 r.across,
                 sig(r.spacing, 4),
                 r.fluid_particles,
+                sig(r.sound_speed, 4),
                 r.steps,
                 r.wall_seconds,
                 sig(r.particle_steps_per_second, 4),
                 r.bytes_per_particle,
                 100.0 * r.readback_share,
                 100.0 * r.write_share,
+                100.0 * r.density_error_max,
                 sig(r.error, 4),
                 if front.contains(&i) { "yes" } else { "" }
             ));
@@ -414,13 +426,13 @@ fn dimension_ratios(rows: &[&RunResult]) -> String {
 /// The runs as CSV, one row each (passes as `name=seconds` joined by `;`).
 pub fn csv(results: &[RunResult]) -> String {
     let mut o = String::from(
-        "study,variant,backend,adapter,kernel,smoothing_ratio,cfl,artificial_viscosity,formulation,across,series,spacing,fluid_particles,wall_particles,sim_time,steps,wall_seconds,particle_steps_per_second,bytes_per_particle,readback_share,write_share,error,error_measure,pass_clock,passes\n",
+        "study,variant,backend,adapter,kernel,smoothing_ratio,cfl,artificial_viscosity,formulation,across,series,spacing,fluid_particles,wall_particles,sim_time,steps,wall_seconds,particle_steps_per_second,bytes_per_particle,readback_share,write_share,error,error_measure,sound_speed,density_error_max,pass_clock,passes\n",
     );
     let q = |s: &str| format!("\"{}\"", s.replace('"', "\"\""));
     for r in results {
         let passes: Vec<String> = r.passes.iter().map(|(n, s)| format!("{n}={s:e}")).collect();
         o.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{:e},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{:e},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.study,
             r.variant,
             r.backend,
@@ -444,6 +456,8 @@ pub fn csv(results: &[RunResult]) -> String {
             r.write_share,
             r.error,
             q(&r.error_measure),
+            r.sound_speed,
+            r.density_error_max,
             q(&r.pass_clock),
             q(&passes.join(";"))
         ));

@@ -75,7 +75,7 @@ impl Case {
 /// Study names, for `--list` and error messages.
 pub const STUDIES: [(&str, &str); 7] = [
     ("validation", "all of the below"),
-    ("dam-break", "Martin & Moyce dam break: resolution, kernel, smoothing ratio, CFL, viscosity, formulation, backend"),
+    ("dam-break", "Martin & Moyce dam break: resolution, kernel, smoothing ratio, CFL, viscosity, formulation, sound speed, backend"),
     ("dimensions", "the dam break in 2-D against its 3-D periodic slab (8 layers) at equal in-plane resolution: speed and error"),
     ("hydrostatic", "tank at rest: resolution, CFL, backend"),
     ("diffusion", "Fick mixing of a phi step vs erf: resolution, mixture terms, backend"),
@@ -178,6 +178,10 @@ fn dam_break(size: Size, backends: &[BackendKind]) -> Vec<Case> {
         ("cfl-0.125", |s| s.numerics.cfl = 0.125, None),
         ("laminar", |s| s.numerics.artificial_viscosity = 0.0, None),
         ("thesis", |s| s.numerics.formulation = Formulation::Thesis, Some(BackendKind::Cpu)),
+        // The sound speed's trade: half and twice the default c0 = 10 sqrt(2 g H), so
+        // (U/c0)^2, the density variation it aims at, is 4 % and 0.25 % against 1 %.
+        ("c0-5U", |s| s.numerics.sound_speed_factor = 5.0, None),
+        ("c0-20U", |s| s.numerics.sound_speed_factor = 20.0, None),
     ];
     // T = t sqrt(2 g / a): 1.2 (smoke), 2 (small), 3 (full).
     let t_of = |big_t: f64| big_t / (2.0 * 9.81 / a).sqrt();

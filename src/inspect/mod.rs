@@ -199,6 +199,7 @@ pub fn report(reader: &LogReader, diags: &[Diagnostics]) -> Value {
             "dt_max": extreme(diags, |d| d.dt, true),
         },
         "drift": drift(diags),
+        "sound_speed": sound_speed(reader, diags),
     });
     if reader.dimensions() == 2
         && let Value::Object(m) = &mut r
@@ -206,6 +207,27 @@ pub fn report(reader: &LogReader, diags: &[Diagnostics]) -> Value {
         m.insert("dimensions".into(), json!(2));
     }
     r
+}
+
+/// The run's sound speed and what it bought: c0, the rule that set it (the scene's own
+/// value, or `sound_speed_factor` times the expected speed U, which aims at a density
+/// variation of about (U/c0)^2), and the largest relative compression the run reached.
+fn sound_speed(reader: &LogReader, diags: &[Diagnostics]) -> Value {
+    let Some(resolved) = reader.resolved_scene() else { return Value::Null };
+    let Some(c0) = resolved["params"]["c0"].as_f64() else { return Value::Null };
+    let reached = extreme(diags, |d| d.density_error_max, true);
+    let numerics = &resolved["scene"]["numerics"];
+    match numerics["sound_speed_factor"].as_f64().filter(|_| numerics["sound_speed"].is_null()) {
+        Some(f) if f > 0.0 => json!({
+            "c0": c0,
+            "from": "factor",
+            "factor": f,
+            "speed_scale": c0 / f,
+            "aimed_density_error": 1.0 / (f * f),
+            "density_error_max": reached,
+        }),
+        _ => json!({ "c0": c0, "from": "scene", "density_error_max": reached }),
+    }
 }
 
 /// Formats a number with about six significant digits, %g style.
@@ -295,6 +317,20 @@ fn text(r: &Value) -> String {
             s(&r["duration"])
         )),
         _ => o.push_str("time      (no messages)\n"),
+    }
+    let c = &r["sound_speed"];
+    if let Some(c0) = c["c0"].as_f64() {
+        let reached = c["density_error_max"]["value"].as_f64().map(|e| format!("{} %", crate::draw::number::sig(100.0 * e, 3))).unwrap_or_else(|| "-".into());
+        match c["factor"].as_f64() {
+            Some(f) => o.push_str(&format!(
+                "sound     c0 = {} m/s = {} x the expected speed {} m/s: aims at a density error (U/c0)^2 = {} %; the largest reached {reached}\n",
+                crate::draw::number::sig(c0, 4),
+                crate::draw::number::sig(f, 4),
+                crate::draw::number::sig(c0 / f, 4),
+                crate::draw::number::sig(100.0 / (f * f), 3),
+            )),
+            None => o.push_str(&format!("sound     c0 = {} m/s (the scene's numerics.sound_speed); the largest density error reached {reached}\n", crate::draw::number::sig(c0, 4))),
+        }
     }
     match &r["outcome"] {
         Value::Object(m) => {
