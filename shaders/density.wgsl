@@ -1,7 +1,8 @@
 // Number-density summation and Tait pressure (mirrors src/solver/cpu/density.rs):
 // sigma_i = sum_j W_ij over fluid and wall neighbours, rho_i = m_i sigma_i, V_i = 1/sigma_i,
 // p_i from the Tait law at the particle's own rest density rho(phi_i). Per phase in a
-// mixture a fluid neighbour counts min(1, m_j/m_i) (density_weight in common.wgsl).
+// mixture a fluid neighbour counts min(1, m_j/m_i) (density_weight in common.wgsl). With a
+// carried density (mirrors carried in density.rs) rho is vel.w, V = m/rho.
 
 #import common
 #import kernel
@@ -12,7 +13,8 @@
 @group(0) @binding(2) var<storage, read> cells: array<u32>;
 @group(0) @binding(3) var<storage, read> wall_pos: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> wall_cells: array<u32>;
-// (sigma, rho, p, 0)
+// (1/V, rho, p, sigma): 1/V = sigma, or rho/m with a carried density (P.continuity, the
+// density in vel.w), whose sigma still tells shifting the kernel's completeness.
 @group(0) @binding(5) var<storage, read_write> dens: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> vel: array<vec4<f32>>;
 
@@ -47,6 +49,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             if (r2 < P.support2) { sum += kernel_w(sqrt(r2)); }
         }
     }
+    if (P.continuity != 0u) {
+        let carried = vel[i].w;
+        dens[i] = vec4<f32>(carried / P.mass, carried, tait_pressure_at(carried, P.rho0), sum);
+        return;
+    }
     let rho = particle_mass(phi) * sum;
-    dens[i] = vec4<f32>(sum, rho, tait_pressure_at(rho, rest_i), 0.0);
+    dens[i] = vec4<f32>(sum, rho, tait_pressure_at(rho, rest_i), sum);
 }

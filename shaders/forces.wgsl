@@ -105,7 +105,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let ci = cell_coord(xi);
     var f = vec3<f32>(0.0);
     let shifting = P.shifting != 0u;
-    let completeness_i = di.y / rest_density(vi.w);
+    // The kernel's completeness from the number density, whichever density the pressure
+    // follows (dens.w = sigma).
+    let completeness_i = particle_mass(vi.w) * di.w / rest_density(vi.w);
     var sums = shift_sums(completeness_i);
     for (var o = first_neighbor_offset(); has_neighbor_offset(o); o = next_neighbor_offset(o)) {
         let c = neighbor_cell(ci, o);
@@ -125,7 +127,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     f += riemann_pair(dw, d / r, me.u - other.u, me, other);
                 }
                 if (shifting && r > 0.0) {
-                    let cj = dj.y / rest_density(vj.w);
+                    let cj = particle_mass(vj.w) * dj.w / rest_density(vj.w);
                     shifting_pair(&sums, kernel_w(r) * P.inv_w_dx, other.v, dw, d / r, true, cj, vj.xyz - vi.xyz);
                 }
             }
@@ -158,7 +160,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         shift_out[2u * i + 1u] = vec4<f32>(sd[1], 0.0);
     }
     // Forces act at the end of the step: batch start + time advanced so far.
-    // (w: d phi/dt, written by fick_mixing.wgsl when the scene mixes.)
+    // (w: d phi/dt, written by fick_mixing.wgsl when the scene mixes, or d rho/dt by
+    // continuity.wgsl.)
     let m = particle_mass(vi.w);
     acc[i] = vec4<f32>(f / m + g * buoyant_share(me.v, m), 0.0);
 }

@@ -1,5 +1,5 @@
-// Second half kick (mirrors kick and mix in src/solver/cpu/integrate.rs): v += dt/2 a,
-// phi += dt/2 dphi/dt (vel.w, acc.w).
+// Second half kick (mirrors kick and half_step in src/solver/cpu/integrate.rs): v += dt/2 a,
+// phi += dt/2 dphi/dt or rho += dt/2 drho/dt (vel.w, acc.w).
 
 #import common
 

@@ -1,5 +1,5 @@
-// First half of kick-drift-kick (mirrors kick_drift and mix in src/solver/cpu/integrate.rs):
-// v += dt/2 a; phi += dt/2 dphi/dt (vel.w, acc.w); x += dt v (+ the particle shift, with
+// First half of kick-drift-kick (mirrors kick_drift and half_step in src/solver/cpu/integrate.rs):
+// v += dt/2 a; phi += dt/2 dphi/dt or rho += dt/2 drho/dt (vel.w, acc.w); x += dt v (+ the particle shift, with
 // its velocity correction, when the scene shifts); wrap periodic axes. dt and the step's
 // largest speed come from the GPU clock.
 

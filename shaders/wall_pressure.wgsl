@@ -62,7 +62,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if (sw > 0.0) {
         var p = (spw + dot(gravity_at(clock.t0 + clock.elapsed), srw)) / sw;
         if (P.clamp_negative != 0u) { p = max(p, 0.0); }
-        let phi = sphi / sw;
+        // vel.w is phi, or a carried density (P.continuity, single phase: phi = 1).
+        let phi = select(sphi / sw, 1.0, P.continuity != 0u);
         wall[w].vel_p = vec4<f32>(-sv / sw, p);
         wall[w].rho = vec4<f32>(tait_density_at(p, rest_density(phi)), phi, P.volume0, 0.0);
     } else {

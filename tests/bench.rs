@@ -27,14 +27,14 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
     let dir = tempfile::tempdir().unwrap();
     let v = bench(dir.path(), &["validation", "--backend", "cpu"]);
     // dam-break: 2 resolutions + 7 variants (thesis is CPU only); dimensions: 2-D and
-    // slab at one resolution; hydrostatic 2 + 1; diffusion 2 + 1; gravity-current 2 + 3;
-    // taylor-green 2 + 3.
+    // slab at one resolution; hydrostatic 2 + 2; diffusion 2 + 1; gravity-current 2 + 3;
+    // taylor-green 2 + 4.
     assert_eq!(rows(&v, "dam-break").len(), 9);
     assert_eq!(rows(&v, "dimensions").len(), 2);
-    assert_eq!(rows(&v, "hydrostatic").len(), 3);
+    assert_eq!(rows(&v, "hydrostatic").len(), 4);
     assert_eq!(rows(&v, "diffusion").len(), 3);
     assert_eq!(rows(&v, "gravity-current").len(), 5);
-    assert_eq!(rows(&v, "taylor-green").len(), 5);
+    assert_eq!(rows(&v, "taylor-green").len(), 6);
     for r in v.as_array().unwrap() {
         for k in ["error", "wall_seconds", "particle_steps_per_second", "bytes_per_particle", "readback_share", "write_share"] {
             let x = r[k].as_f64().unwrap_or(f64::NAN);
@@ -102,7 +102,7 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
     // score that ignored the noise, fails here.
     let tg: Vec<(&str, f64)> = rows(&v, "taylor-green").iter().map(|r| (r["variant"].as_str().unwrap(), r["error"].as_f64().unwrap())).collect();
     let score = |name: &str| tg.iter().filter(|(v, _)| *v == name).map(|&(_, e)| e).last().unwrap_or_else(|| panic!("{name} missing from {tg:?}"));
-    for want in ["base", "wendland-c2", "no-shifting"] {
+    for want in ["base", "wendland-c2", "no-shifting", "continuity"] {
         assert!(score(want) < 0.2, "taylor-green {want}: largest-speed error {}", score(want));
     }
     assert!(score("defaults") > 3.0 * score("base"), "the smoothing ratio's trade: {tg:?}");
@@ -116,7 +116,7 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
         }
     }
     let csv = std::fs::read_to_string(dir.path().join("out/bench.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 27);
+    assert_eq!(csv.lines().count(), 1 + 29);
 }
 
 #[test]

@@ -137,7 +137,8 @@ fn sph_params_match_gpu_params() {
         rho0, eos_b, gamma, c0, mu, alpha, cfl, max_speed, nu, wall_thickness, clamp_negative,
         support2, gravity_ramp, pressure_scale, two_phase, rho_plus, rho_minus, mu_plus, mu_minus,
         kappa, coupling_coef, loglap_coef, c_max, core_phi, cloud_phi, floor, lap_scale, mix_coef,
-        max_speed_scales, friction, conservative, riemann, shifting, inv_w_dx, shift_scale, shift_cap, per_phase, reference_density, turbulent_drag, _pad2,
+        max_speed_scales, friction, conservative, riemann, shifting, inv_w_dx, shift_scale, shift_cap, per_phase, reference_density, turbulent_drag, continuity,
+        diffusion_coef, hydrostatic_coef, _pad3, _pad4,
     });
     assert_same_layout("Params", wgsl_layout(&pass_module(KernelKind::WendlandC2, "density"), "Params"), rust);
 }

@@ -67,7 +67,11 @@ struct Params {
     per_phase: u32,   // 1: each particle's own Tait stiffness rest c0^2 / gamma (numerics.stiffness)
     reference_density: f32, // rho of the ambient whose hydrostatic pressure the force leaves out; 0: none
     turbulent_drag: f32, // Voellmy's g / xi of the bed (basal_friction.wgsl); 0: none
-    _pad2: u32,       // to a multiple of 16 bytes
+    continuity: u32,  // 1: the density rides in vel.w, integrated by continuity.wgsl
+    diffusion_coef: f32, // its density diffusion delta h c0
+    hydrostatic_coef: f32, // rho0 / c0^2: the hydrostatic density gradient per unit of g . dx
+    _pad3: u32,       // to a multiple of 16 bytes
+    _pad4: u32,
 }
 
 // Wall particle state written by wall_pressure.wgsl: ghost velocity and pressure in

@@ -77,10 +77,10 @@ pub const STUDIES: [(&str, &str); 7] = [
     ("validation", "all of the below"),
     ("dam-break", "Martin & Moyce dam break: resolution, kernel, smoothing ratio, CFL, viscosity, formulation, sound speed, backend"),
     ("dimensions", "the dam break in 2-D against its 3-D periodic slab (8 layers) at equal in-plane resolution: speed and error"),
-    ("hydrostatic", "tank at rest: resolution, CFL, backend"),
+    ("hydrostatic", "tank at rest: resolution, CFL, the carried density without artificial viscosity, backend"),
     ("diffusion", "Fick mixing of a phi step vs erf: resolution, mixture terms, backend"),
     ("gravity-current", "2-D lock exchange vs Benjamin's Fr = 1/2: resolution, reference pressure, the conservative pressure force, dissipation, backend"),
-    ("taylor-green", "Taylor-Green vortex (Re 100) vs its exact decay: resolution, kernel and smoothing ratio, shifting, backend"),
+    ("taylor-green", "Taylor-Green vortex (Re 100) vs its exact decay: resolution, kernel and smoothing ratio, shifting, the carried density, backend"),
 ];
 
 const DAM_BREAK: &str = include_str!("../../examples/dam_break.toml");
@@ -235,7 +235,14 @@ fn hydrostatic(size: Size, backends: &[BackendKind]) -> Vec<Case> {
         slab(&mut s, dx, 6);
         s
     };
-    let variants: Vec<Variant> = vec![("cfl-0.125", |s| s.numerics.cfl = 0.125, None)];
+    let variants: Vec<Variant> = vec![
+        ("cfl-0.125", |s| s.numerics.cfl = 0.125, None),
+        // The carried density without artificial viscosity (tests/continuity.rs).
+        ("continuity", |s| {
+            s.numerics.density = crate::model::Density::Continuity;
+            s.numerics.artificial_viscosity = 0.0;
+        }, None),
+    ];
     let series = resolutions(size, &[8, 12], &[10, 14, 20], &[10, 14, 20, 28]);
     // The gravity ramp is 0.1 s; the score averages the last 40 %.
     let until = if size == Size::Smoke { 0.2 } else { end_time };
@@ -358,6 +365,7 @@ fn taylor_green(size: Size, backends: &[BackendKind]) -> Vec<Case> {
         ),
         ("wendland-c2", |s| s.numerics.kernel = KernelKind::WendlandC2, None),
         ("no-shifting", |s| s.numerics.shifting = Shifting::None, None),
+        ("continuity", |s| s.numerics.density = crate::model::Density::Continuity, None),
     ];
     // The field's peak speed is 1 m/s (its expressions' amplitude).
     let (series, until) = match size {

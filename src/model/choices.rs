@@ -79,6 +79,29 @@ impl Shifting {
     }
 }
 
+/// How a particle's density is known (`numerics.density`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Density {
+    /// Summed from the neighbours' positions every step, rho_i = m_i sum_j W_ij (Hu & Adams
+    /// 2006): exact mass, but any disorder of the particles is a density error, and with the
+    /// stiffness a pressure error (the noise of a vortex's particles).
+    #[default]
+    Summation,
+    /// Carried by each particle and integrated from the continuity equation,
+    /// d rho_i/dt = sum_j m_j (v_i - v_j) . grad W_ij, plus Molteni & Colagrossi's (2009)
+    /// density diffusion delta h c0 (`numerics.density_diffusion`), the dynamic part of the
+    /// density difference only (the hydrostatic one taken out, after Fourtakas et al. 2019):
+    /// disorder no longer reads as compression (`src/solver/cpu/continuity.rs`).
+    Continuity,
+}
+
+impl Density {
+    pub fn is_default(&self) -> bool {
+        *self == Density::Summation
+    }
+}
+
 /// The Tait stiffness of each phase (`numerics.stiffness`).
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]

@@ -92,6 +92,12 @@ pub struct Params {
     /// Delta-plus particle shifting (`numerics.shifting = "delta-plus"`).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub shifting: bool,
+    /// Density carried and integrated from the continuity equation (`numerics.density =
+    /// "continuity"`), with this density diffusion coefficient delta.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub continuity: bool,
+    #[serde(default, skip_serializing_if = "crate::model::is_zero")]
+    pub density_diffusion: f64,
     /// Each particle's own Tait stiffness rho(phi) c0^2 / gamma (`numerics.stiffness =
     /// "per-phase"`), so every phase has the sound speed c0.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::model::is_zero;
-pub use crate::model::choices::{Dissipation, Formulation, KernelKind, PressureForce, ReferencePressure, Shifting, Slip, Stiffness};
+pub use crate::model::choices::{Density, Dissipation, Formulation, KernelKind, PressureForce, ReferencePressure, Shifting, Slip, Stiffness};
 pub use crate::model::mixture::Mixture;
 
 /// A complete scene. See `examples/*.toml` and the README's scene reference.
@@ -451,6 +451,16 @@ pub struct Numerics {
     /// tear them; tangential only near a free surface). See README, "Particle shifting".
     #[serde(default, skip_serializing_if = "Shifting::is_default")]
     pub shifting: Shifting,
+    /// How density is known: `summation` (the default: summed from the neighbours every
+    /// step) or `continuity` (carried by each particle, integrated from the continuity
+    /// equation with density diffusion). See README, "Particle shifting".
+    #[serde(default, skip_serializing_if = "Density::is_default")]
+    pub density: Density,
+    /// With `density = "continuity"`: Molteni & Colagrossi's density diffusion coefficient
+    /// delta (the diffusion is delta h c0 sum_j ...). 0.3: at the literature's 0.1 (meant
+    /// for a renormalised form) the tank at rest and the Taylor-Green vortex diverge here.
+    #[serde(default = "default_density_diffusion", skip_serializing_if = "is_default_density_diffusion")]
+    pub density_diffusion: f64,
     /// The Tait stiffness of a mixture's phases: `common` (the default: one B set by the
     /// heaviest phase, so the light phase's sound speed sets the step) or `per-phase` (each
     /// particle's own B = rho c0^2 / gamma: one sound speed c0 for all, unlike particles
@@ -485,6 +495,12 @@ fn default_gamma() -> f64 {
 fn default_true() -> bool {
     true
 }
+fn default_density_diffusion() -> f64 {
+    0.3
+}
+fn is_default_density_diffusion(d: &f64) -> bool {
+    *d == default_density_diffusion()
+}
 
 impl Default for Numerics {
     fn default() -> Self {
@@ -502,6 +518,8 @@ impl Default for Numerics {
             clamp_negative_pressure: true,
             pressure_force: PressureForce::default(),
             shifting: Shifting::default(),
+            density: Density::default(),
+            density_diffusion: default_density_diffusion(),
             stiffness: Stiffness::default(),
             reference_pressure: ReferencePressure::default(),
             max_speed: None,

@@ -289,6 +289,21 @@ pub(super) fn validate(s: &Scene) -> Check {
     if n.shifting != Shifting::None && n.smoothing_ratio < 1.0 {
         return Err(format!("numerics.shifting with numerics.smoothing_ratio = {}: shifting finds free surfaces by the kernel's completeness, which needs h/dx >= 1; raise smoothing_ratio or remove shifting", n.smoothing_ratio));
     }
+    range("numerics.density_diffusion", n.density_diffusion, 0.0, 1.0, false, "Molteni & Colagrossi's delta; 0.3 is the default")?;
+    if n.density == Density::Continuity {
+        let refuse = |with: &str, why: &str| Err(format!("numerics.density = \"continuity\" with {with}: {why}; remove one of them"));
+        if n.formulation == Formulation::Thesis {
+            return refuse("formulation = \"thesis\"", "the thesis formulation sums its density");
+        }
+        if s.mixture.is_some() {
+            return refuse("a [mixture]", "a mixture particle's density follows its phi, which the continuity equation does not carry");
+        }
+        if n.pressure_force == PressureForce::Conservative {
+            return refuse("pressure_force = \"conservative\"", "the conservative force is the gradient of the summed density's elastic energy");
+        }
+    } else if n.density_diffusion != 0.3 {
+        return Err(format!("numerics.density_diffusion = {} without numerics.density = \"continuity\": the summed density has no diffusion; remove it or set density = \"continuity\"", n.density_diffusion));
+    }
     if n.stiffness == Stiffness::PerPhase && n.formulation == Formulation::Thesis {
         return Err("numerics.stiffness: the thesis formulation keeps its own equation of state; remove numerics.stiffness or use formulation = \"powder\"".into());
     }

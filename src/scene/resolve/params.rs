@@ -75,6 +75,8 @@ pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Param
         alpha: num.artificial_viscosity,
         riemann: num.dissipation == Some(crate::model::Dissipation::Riemann),
         shifting: num.shifting == crate::model::Shifting::DeltaPlus,
+        continuity: num.density == crate::model::Density::Continuity,
+        density_diffusion: if num.density == crate::model::Density::Continuity { num.density_diffusion } else { 0.0 },
         per_phase_stiffness: per_phase,
         reference_density,
         c0,

@@ -130,3 +130,15 @@ fn density_chunk(params: &Params, sets: Sets, first: usize, out: Out, list: &mut
         out.p[k] = tait.pressure_at(out.rho[k], params.rest_density(phi_i));
     }
 }
+
+/// With a carried density (`numerics.density = "continuity"`): the density is the one the
+/// continuity equation carried (`super::continuity`), the volume m/rho, the pressure the
+/// Tait law's at it; sigma and the neighbour lists stay the summation's.
+pub fn carried(params: &Params, carried: &[f64], volume: &mut [f64], rho: &mut [f64], p: &mut [f64]) {
+    let tait = params.tait();
+    (carried, volume, rho, p).into_par_iter().with_min_len(1024).for_each(|(&c, v, r, p)| {
+        *r = c;
+        *v = params.mass / c;
+        *p = tait.pressure_at(c, params.rho0);
+    });
+}

@@ -36,8 +36,11 @@ use rayon::prelude::*;
 pub struct FluidView<'a> {
     pub pos: &'a [[f64; 3]],
     pub vel: &'a [[f64; 3]],
-    /// V_i = 1/sigma_i.
+    /// V_i = 1/sigma_i (m_i/rho_i with a carried density).
     pub volume: &'a [f64],
+    /// sigma_i = sum_j W_ij, the number density (shifting reads the kernel's completeness
+    /// from it, whichever density the pressure follows).
+    pub sigma: &'a [f64],
     pub rho: &'a [f64],
     pub p: &'a [f64],
     /// Snow volume fraction (mass and viscosity of a mixture particle).
@@ -190,7 +193,7 @@ fn forces_chunk(
     let wall_viscous = params.slip == Slip::NoSlip;
     let kernel = params.kernel();
     let w_dx = kernel.w(params.dx);
-    let completeness = |k: usize| fluid.rho[k] / params.rest_density(fluid.phi[k]);
+    let completeness = |k: usize| params.particle_mass(fluid.phi[k]) * fluid.sigma[k] / params.rest_density(fluid.phi[k]);
     for (k, ai) in acc.iter_mut().enumerate() {
         let i = first + k;
         let xi = fluid.pos[i];

@@ -33,7 +33,9 @@ pub fn kick(dt: f64, vel: &mut [[f64; 3]], acc: &[[f64; 3]]) {
     });
 }
 
-/// phi += dt/2 dphi/dt: Fick mixing, integrated in the same two half steps as the velocity.
-pub fn mix(dt: f64, phi: &mut [f64], dphi: &[f64]) {
-    phi.par_iter_mut().zip(dphi).with_min_len(1024).for_each(|(f, d)| *f += 0.5 * dt * d);
+/// q += dt/2 dq/dt for a carried scalar, in the same two half steps as the velocity: phi
+/// under Fick mixing, the density under the continuity equation.
+pub fn half_step(dt: f64, q: &mut [f64], rate: &[f64]) {
+    q.par_iter_mut().zip(rate).with_min_len(1024).for_each(|(f, d)| *f += 0.5 * dt * d);
 }
+

@@ -11,6 +11,7 @@
 //! (`tests/cpu_speed_invariance.rs`).
 
 pub mod basal_friction;
+pub mod continuity;
 pub mod density;
 pub mod dutykh_coupling;
 pub mod fick_mixing;
@@ -80,6 +81,10 @@ pub struct CpuSolver {
     phi: Vec<f64>,
     dphi: Vec<f64>,
     alpha: Vec<f64>,
+    /// With `numerics.density = "continuity"` the carried density and its rate (empty
+    /// without).
+    carried: Vec<f64>,
+    drho: Vec<f64>,
     cells: CellIndex,
     /// Sorted index of each particle id (for reductions and frames in id order).
     order: Vec<u32>,
@@ -111,6 +116,12 @@ pub struct CpuSolver {
     /// Per-pass timing, when profiling.
     clock: PassClock,
     profiling: bool,
+}
+
+/// Puts `q` in the sort's order: q'[i] = q[perm[i]], through `buf`.
+fn gather(q: &mut Vec<f64>, buf: &mut Vec<f64>, perm: &[u32]) {
+    buf.par_iter_mut().zip(perm).for_each(|(g, &k)| *g = q[k as usize]);
+    std::mem::swap(q, buf);
 }
 
 impl CpuSolver {
@@ -156,6 +167,9 @@ impl CpuSolver {
             phi: res.fluid_phi.clone(),
             dphi: vec![0.0; n],
             alpha: vec![0.0; n],
+            // A carried density starts at rest density (the lattice's, exactly).
+            carried: if res.params.continuity { vec![res.params.rho0; n] } else { Vec::new() },
+            drho: if res.params.continuity { vec![0.0; n] } else { Vec::new() },
             cells: CellIndex::default(),
             order: vec![0; n],
             lists: NeighborLists::default(),
@@ -239,9 +253,12 @@ impl CpuSolver {
         }
         self.gathered_id.par_iter_mut().zip(perm).for_each(|(g, &k)| *g = self.id[k as usize]);
         std::mem::swap(&mut self.id, &mut self.gathered_id);
+        // The carried scalars: phi of a mixture, the density of a continuity run.
         if self.params.mixture.is_some() {
-            self.gathered_phi.par_iter_mut().zip(perm).for_each(|(g, &k)| *g = self.phi[k as usize]);
-            std::mem::swap(&mut self.phi, &mut self.gathered_phi);
+            gather(&mut self.phi, &mut self.gathered_phi, perm);
+        }
+        if self.params.continuity {
+            gather(&mut self.carried, &mut self.gathered_phi, perm);
         }
         self.coords.fill(&self.pos);
         for (i, &id) in self.id.iter().enumerate() {
@@ -265,6 +282,9 @@ impl CpuSolver {
             &mut self.p,
             &mut self.lists,
         );
+        if self.params.continuity {
+            density::carried(prm, &self.carried, &mut self.volume, &mut self.rho, &mut self.p);
+        }
         self.clock.mark("density");
         wall_pressure::wall_pressure(
             prm,
@@ -284,7 +304,7 @@ impl CpuSolver {
         );
         self.clock.mark("wall_pressure");
         let fluid =
-            FluidView { pos: &self.pos, vel: &self.vel, volume: &self.volume, rho: &self.rho, p: &self.p, phi: &self.phi };
+            FluidView { pos: &self.pos, vel: &self.vel, volume: &self.volume, sigma: &self.sigma, rho: &self.rho, p: &self.p, phi: &self.phi };
         let wall = WallView {
             pos: &self.wall_pos,
             vel: &self.wall_vel,
@@ -294,6 +314,10 @@ impl CpuSolver {
         };
         forces::forces(prm, &fluid, &wall, &self.lists, &mut self.acc, &mut self.shift);
         self.clock.mark("forces");
+        if prm.continuity {
+            continuity::continuity(prm, &fluid, (&self.wall_pos, &self.wall_volume), &self.lists, &mut self.drho);
+            self.clock.mark("continuity");
+        }
         // The mixture's passes, each only when the scene asks for its term.
         if let Some(mix) = &prm.mixture {
             if mix.mixing {
@@ -335,15 +359,17 @@ impl CpuSolver {
         let mixing = self.params.mixture.as_ref().is_some_and(|m| m.mixing);
         integrate::kick_drift(&self.params, dt, &mut self.pos, &mut self.vel, &self.acc, (&self.shift, r.speed_max));
         if mixing {
-            integrate::mix(dt, &mut self.phi, &self.dphi);
+            integrate::half_step(dt, &mut self.phi, &self.dphi);
         }
+        integrate::half_step(dt, &mut self.carried, &self.drho);
         self.clock.mark("kick_drift");
         self.t += dt;
         self.evaluate(dt);
         integrate::kick(dt, &mut self.vel, &self.acc);
         if mixing {
-            integrate::mix(dt, &mut self.phi, &self.dphi);
+            integrate::half_step(dt, &mut self.phi, &self.dphi);
         }
+        integrate::half_step(dt, &mut self.carried, &self.drho);
         self.clock.mark("kick");
         Ok(dt)
     }
@@ -373,7 +399,7 @@ impl Backend for CpuSolver {
         let coords = |c: &Coords| b(&c.x) + b(&c.y) + b(&c.z);
         let lists: u64 = self.lists.chunks.iter().map(|c| c.fluid.heap_bytes() + c.wall.heap_bytes()).sum();
         b(&self.pos) + b(&self.vel) + b(&self.acc) + b(&self.shift) + b(&self.id) + b(&self.sigma) + b(&self.volume)
-            + b(&self.rho) + b(&self.p) + b(&self.phi) + b(&self.dphi) + b(&self.alpha)
+            + b(&self.rho) + b(&self.p) + b(&self.phi) + b(&self.dphi) + b(&self.alpha) + b(&self.carried) + b(&self.drho)
             + b(&self.cells.first) + b(&self.order) + lists + b(&self.keys) + b(&self.perm)
             + b(&self.gathered) + b(&self.gathered_id) + b(&self.gathered_phi)
             + coords(&self.coords) + coords(&self.wall_coords) + b(&self.wall_pos) + b(&self.wall_id)

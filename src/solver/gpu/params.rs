@@ -78,8 +78,16 @@ pub struct GpuParams {
     pub reference_density: f32,
     /// Voellmy's turbulent bed friction g / xi [1/m] (0: none).
     pub turbulent_drag: f32,
+    /// 1: the density is carried in the velocity's w component and integrated from the
+    /// continuity equation (`numerics.density = "continuity"`), with the density
+    /// diffusion's delta h c0 and the hydrostatic density gradient's rho0 / c0^2
+    /// (`src/solver/cpu/continuity.rs`).
+    pub continuity: u32,
+    pub diffusion_coef: f32,
+    pub hydrostatic_coef: f32,
     /// The block's size to a multiple of 16 bytes, as WGSL rounds a uniform struct.
-    pub _pad2: u32,
+    pub _pad3: u32,
+    pub _pad4: u32,
 }
 
 fn v4(a: [f64; 3]) -> [f32; 4] {
@@ -166,7 +174,11 @@ impl GpuParams {
             per_phase: p.per_phase_stiffness as u32,
             reference_density: p.reference_density as f32,
             turbulent_drag: p.turbulent_drag as f32,
-            _pad2: 0,
+            continuity: p.continuity as u32,
+            diffusion_coef: (p.density_diffusion * p.h * p.c0) as f32,
+            hydrostatic_coef: (p.rho0 / (p.c0 * p.c0)) as f32,
+            _pad3: 0,
+            _pad4: 0,
         }
     }
 }

@@ -92,6 +92,8 @@ pub struct GpuSolver {
     log_laplacian: Option<(Pass, Pass)>,
     /// The bed friction, when the scene's walls have one.
     basal_friction: Option<Pass>,
+    /// The carried density's rate, with `numerics.density = "continuity"`.
+    continuity: Option<Pass>,
     kick_drift: Pass,
     kick: Pass,
     reduce_partials: Pass,
@@ -114,9 +116,12 @@ impl GpuSolver {
         let uniform = ctx.uniform_buffer_init("params", std::slice::from_ref(&gp));
 
         let pos_init: Vec<[f32; 4]> = res.fluid_pos.iter().map(|&x| v4(x)).collect();
-        // phi rides in the velocity's w component, so the sort carries it along.
+        // phi rides in the velocity's w component, so the sort carries it along; with
+        // `numerics.density = "continuity"` (single phase) the carried density does, from
+        // rest density.
+        let w = |phi: f64| if params.continuity { params.rho0 as f32 } else { phi as f32 };
         let vel_init: Vec<[f32; 4]> =
-            res.fluid_vel.iter().zip(&res.fluid_phi).map(|(&v, &phi)| [v[0] as f32, v[1] as f32, v[2] as f32, phi as f32]).collect();
+            res.fluid_vel.iter().zip(&res.fluid_phi).map(|(&v, &phi)| [v[0] as f32, v[1] as f32, v[2] as f32, w(phi)]).collect();
         let ids_init: Vec<u32> = (0..n).collect();
         let pos = ctx.storage_buffer_init("pos", &pos_init);
         let vel = ctx.storage_buffer_init("vel", &vel_init);
@@ -222,6 +227,17 @@ impl GpuSolver {
             n,
             WG,
         )?;
+        let continuity = if params.continuity {
+            Some(make(
+                "continuity",
+                "main",
+                &[(0, u), (1, &pos), (2, &vel), (3, &dens), (4, &cells), (5, &wall_pos), (6, &wall_state), (7, &wall_cells), (8, &acc), (9, &clock)],
+                n,
+                WG,
+            )?)
+        } else {
+            None
+        };
         let mix = params.mixture.clone();
         let on = |f: fn(&crate::model::MixtureParams) -> bool| mix.as_ref().is_some_and(f);
         let fick_mixing = if on(|m| m.mixing) {
@@ -310,6 +326,7 @@ impl GpuSolver {
             dutykh_coupling,
             log_laplacian,
             basal_friction,
+            continuity,
             kick_drift,
             kick,
             reduce_partials,
@@ -391,6 +408,9 @@ impl GpuSolver {
             ("wall_pressure", &self.wall_pressure),
             ("forces", &self.forces),
         ];
+        if let Some(p) = &self.continuity {
+            passes.push(("continuity", p));
+        }
         if let Some(p) = &self.fick_mixing {
             passes.push(("fick_mixing", p));
         }
@@ -615,7 +635,8 @@ impl Backend for GpuSolver {
             velocity: slot.iter().map(|&i| [vel[i][0], vel[i][1], vel[i][2]]).collect(),
             density: slot.iter().map(|&i| dens[i][1]).collect(),
             pressure: slot.iter().map(|&i| dens[i][2]).collect(),
-            phi: slot.iter().map(|&i| vel[i][3]).collect(),
+            // vel.w is phi, or the carried density of a single-phase continuity run.
+            phi: slot.iter().map(|&i| if self.params.continuity { 1.0 } else { vel[i][3] }).collect(),
             phase: vec![0; n as usize],
         })
     }

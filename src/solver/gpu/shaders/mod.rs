@@ -53,6 +53,7 @@ const PASSES: &[(&str, &str)] = wgsl_files!("":
     "density",
     "wall_pressure",
     "forces",
+    "continuity",
     "fick_mixing",
     "dutykh_coupling",
     "log_laplacian",

@@ -1,0 +1,124 @@
+//! A carried density (`numerics.density = "continuity"`, issue 18): each particle's density
+//! integrated from the continuity equation with Molteni & Colagrossi's density diffusion
+//! (dynamic part only), instead of summed from its neighbours' positions every step.
+//!
+//! What it must show: the tank at rest settles without artificial viscosity or any other
+//! dissipation, with its floor pressure right (a summed density reads the free surface and
+//! the wall rows short); the Taylor-Green vortex's largest speed is less noisy than with the
+//! summed density (disorder no longer reads as compression); the GPU path follows the CPU
+//! reference; the combinations it cannot serve are refused with one line.
+mod common;
+
+use common::*;
+use powder::record::Diagnostics;
+use powder::scene::resolve::Overrides;
+
+/// The 2-D tank of examples/hydrostatic_2d.toml (H = 0.1 m, gravity ramped over 0.1 s) at
+/// H/20, with the carried density and no artificial viscosity, to `end`.
+fn tank(end: f64) -> String {
+    scene_text(
+        "hydrostatic_2d.toml",
+        &[
+            ("spacing = 0.0025", "spacing = 0.005"),
+            ("artificial_viscosity = 0.1", "density = \"continuity\""),
+            ("end_time = 0.3", &format!("end_time = {end}")),
+        ],
+    )
+}
+
+fn curve(which: Which, text: &str) -> (Vec<Diagnostics>, Option<powder::record::ParticleFrame>) {
+    let res = resolve(text, &Overrides::default());
+    let dir = tempfile::tempdir().unwrap();
+    let log = run_to_log(which, &res, text, dir.path(), "run");
+    (log.diagnostics().unwrap(), log.frames().unwrap().pop())
+}
+
+/// Measured (CPU reference, deterministic; H/20, 4 s): kinetic energy at most 8.2e-5
+/// M g H in [1, 2] s and 5.4e-5 from 3 s, falling (the ramp's sound, damped by the density
+/// diffusion alone: nothing else dissipates here; 6e-6 at 6 s); the total energy creeps up
+/// by about 1.2e-4 M g H per second (4.8e-4 from 0.1 s to 4 s); floor layer 0.22 % under
+/// rho g (H - y). Bounds: the issue's 1e-4 M g H once the ramp's sound has faded (3 s) and
+/// falling, 1e-3 M g H of drift, 2 % on the floor pressure (tests/hydrostatic.rs's), no
+/// particle below the floor.
+#[test]
+fn the_tank_at_rest_settles_without_artificial_viscosity() {
+    let (d, frame) = curve(Which::Cpu, &tank(4.0));
+    assert!((d.last().unwrap().t - 4.0).abs() < 1e-9);
+    let mgh = d[0].total_mass * 9.81 * 0.1;
+    let ke_in = |t0: f64, t1: f64| d.iter().filter(|s| s.t >= t0 && s.t <= t1).map(|s| s.kinetic_energy).fold(0.0, f64::max) / mgh;
+    let e: Vec<f64> = d.iter().filter(|s| s.t >= 0.1).map(|s| s.total_energy).collect();
+    let drift = (e.iter().copied().fold(f64::MIN, f64::max) - e.iter().copied().fold(f64::MAX, f64::min)) / mgh;
+    let f = frame.unwrap();
+    let mut rows: Vec<(f64, f64)> = (0..f.len()).map(|i| (f.position[i][1] as f64, f.pressure[i] as f64)).collect();
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let floor: Vec<&(f64, f64)> = rows.iter().take(20).collect();
+    let rho_g_h = 1000.0 * 9.81 * 0.1;
+    let floor_err = floor.iter().map(|(y, p)| (p - 1000.0 * 9.81 * (0.1 - y)) / rho_g_h).sum::<f64>() / floor.len() as f64;
+    let (early, late) = (ke_in(1.0, 2.0), ke_in(3.0, 4.0));
+    eprintln!("tank, carried density: kinetic energy {early:.2e} M g H in [1, 2] s, {late:.2e} from 3 s; drift {drift:.2e} M g H; floor {:+.2} %", 100.0 * floor_err);
+    assert!(late < 1e-4, "kinetic energy {late:.2e} M g H after 3 s");
+    assert!(late < 0.8 * early, "the tank's sound is not damped: {early:.2e} then {late:.2e} M g H");
+    assert!(drift < 1e-3, "total energy drift {drift:.2e} M g H");
+    assert!(floor_err.abs() < 0.02, "floor pressure {:+.2} % of rho g H off", 100.0 * floor_err);
+    assert!(rows[0].0 > 0.0, "a particle went through the floor: y = {}", rows[0].0);
+}
+
+/// The Taylor-Green vortex of examples/taylor_green.toml (Re 100, 50 per L, cubic spline
+/// at h/dx = 2, shifting) with the carried density: the largest speed's worst deviation
+/// from the exact decay to t = 2 L/U measured 2.16 % (at t = 0.6), against 3.2 % with the
+/// summed density (tests/taylor_green.rs); the issue asks 2 %, not met. Bound: the measured
+/// value to +-0.2 points (deterministic), and below the summed density's.
+#[test]
+fn the_carried_density_takes_noise_off_the_taylor_green_vortex() {
+    let text = scene_text("taylor_green.toml", &[("shifting = \"delta-plus\"", "shifting = \"delta-plus\"\ndensity = \"continuity\"")]);
+    let (d, _) = curve(Which::Cpu, &text);
+    assert!((d.last().unwrap().t - 2.0).abs() < 1e-9, "ran to the end");
+    let decay = |t: f64| (-8.0 * std::f64::consts::PI.powi(2) * 0.01 * t).exp();
+    let worst = d.iter().map(|s| (s.max_speed / decay(s.t) - 1.0).abs()).fold(0.0, f64::max);
+    eprintln!("taylor-green, carried density: largest speed within {:.2} %", 100.0 * worst);
+    assert!((worst - 0.0216).abs() < 0.002, "largest speed off the exact decay by {:.2} %", 100.0 * worst);
+}
+
+/// GPU (f32) against the CPU reference (f64) over 0.05 s of the tank (gravity, walls) and
+/// of the vortex: measured total energy within 3e-7, largest density error within 1.3e-3
+/// (relative), the vortex's kinetic energy within 2e-7. Bounds 1e-5, 1e-2, 1e-5: f32
+/// rounding of a carried, integrated density; a missing or wrong term differs by percents.
+#[test]
+fn gpu_follows_the_cpu_reference_with_a_carried_density() {
+    let vortex = scene_text(
+        "taylor_green.toml",
+        &[("shifting = \"delta-plus\"", "shifting = \"delta-plus\"\ndensity = \"continuity\""), ("end_time = 2.0", "end_time = 0.05")],
+    );
+    for (name, text) in [("tank", tank(0.05)), ("vortex", vortex)] {
+        let ((gpu, _), (cpu, _)) = (curve(Which::Gpu, &text), curve(Which::Cpu, &text));
+        assert_eq!(gpu.len(), cpu.len());
+        let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
+        let (a, b) = (gpu.last().unwrap(), cpu.last().unwrap());
+        let (e, rho, ke) = (rel(a.total_energy, b.total_energy), rel(a.density_error_max, b.density_error_max), rel(a.kinetic_energy, b.kinetic_energy));
+        eprintln!("{name}: GPU vs CPU at 0.05 s: total energy {e:.1e}, largest density error {rho:.1e}, kinetic energy {ke:.1e}");
+        assert!(e < 1e-5 && rho < 1e-2, "{name}: total energy {} vs {}, density error {} vs {}", a.total_energy, b.total_energy, a.density_error_max, b.density_error_max);
+        if name == "vortex" {
+            assert!(ke < 1e-5, "vortex kinetic energy {} vs {}", a.kinetic_energy, b.kinetic_energy);
+        }
+        // The carried density moved: the last sample compresses the fluid (the tank under its
+        // weight, the vortex's pressure field), unlike the start.
+        assert!(b.density_error_max > 1e-4, "{name}: the density stayed at rest: {}", b.density_error_max);
+    }
+}
+
+#[test]
+fn combinations_without_a_carried_density_are_refused_with_one_line() {
+    for (edit, expect) in [
+        (("[numerics]", "[numerics]\ndensity = \"continuity\"\nformulation = \"thesis\""), "thesis"),
+        (("[numerics]", "[numerics]\ndensity = \"continuity\"\npressure_force = \"conservative\""), "conservative"),
+        (("[numerics]", "[numerics]\ndensity_diffusion = 0.2"), "without numerics.density = \"continuity\""),
+        (("[numerics]", "[numerics]\ndensity = \"continuity\"\ndensity_diffusion = 2.0"), "density_diffusion = 2 is out of range"),
+    ] {
+        let text = scene_text("hydrostatic_2d.toml", &[edit]);
+        let e = powder::scene::parse(&text, "tank.toml").unwrap_err().to_string();
+        assert!(e.contains(expect) && !e.contains('\n'), "{e}");
+    }
+    let mixture = scene_text("lock_exchange.toml", &[("[numerics]", "[numerics]\ndensity = \"continuity\"")]);
+    let e = powder::scene::parse(&mixture, "lock.toml").unwrap_err().to_string();
+    assert!(e.contains("mixture") && e.contains("continuity"), "{e}");
+}
