@@ -95,17 +95,18 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
     for want in ["base", "no-reference", "conservative", "artificial-viscosity"] {
         assert!(gc.contains(&want), "{want} missing from {gc:?}");
     }
-    // The Taylor-Green vortex's largest speed against its exact decay, at L/16 to t = 0.2 s:
-    // the default kernel and smoothing ratio's particle noise (measured 54 %) is several
-    // times the example's cubic spline at h/dx = 2 (6.7 %; Wendland C2 at 2: 8.6 %), the
-    // trade the study exists to show; a study whose variants did not change the scene, or a
-    // score that ignored the noise, fails here.
+    // The Taylor-Green vortex's largest speed against its exact decay, at L/16 to t = 0.2 s
+    // (CPU, deterministic): the example's carried density with the cubic spline at h/dx =
+    // 1.6 measured 3.7 %, the summed density 10.2 %, the default kernel and smoothing ratio
+    // 6.7 %, no shifting 11 %: the trades the study exists to show; a study whose variants
+    // did not change the scene, or a score that ignored the noise, fails here.
     let tg: Vec<(&str, f64)> = rows(&v, "taylor-green").iter().map(|r| (r["variant"].as_str().unwrap(), r["error"].as_f64().unwrap())).collect();
     let score = |name: &str| tg.iter().filter(|(v, _)| *v == name).map(|&(_, e)| e).last().unwrap_or_else(|| panic!("{name} missing from {tg:?}"));
-    for want in ["base", "wendland-c2", "no-shifting", "continuity"] {
+    for want in ["base", "wendland-c2", "no-shifting", "summation"] {
         assert!(score(want) < 0.2, "taylor-green {want}: largest-speed error {}", score(want));
     }
-    assert!(score("defaults") > 3.0 * score("base"), "the smoothing ratio's trade: {tg:?}");
+    assert!(score("summation") > 2.0 * score("base"), "the carried density's trade: {tg:?}");
+    assert!(score("defaults") > 1.5 * score("base"), "the smoothing ratio's trade: {tg:?}");
     let md = std::fs::read_to_string(dir.path().join("out/bench.md")).unwrap();
     assert!(md.contains("| variant | backend | n |") && md.contains("observed convergence order"));
     assert!(md.contains("2-D against the periodic slab") && md.contains("| cpu | 8 | 8.0 |"), "the 2-D/slab ratios: {md}");

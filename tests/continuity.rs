@@ -4,9 +4,9 @@
 //!
 //! What it must show: the tank at rest settles without artificial viscosity or any other
 //! dissipation, with its floor pressure right (a summed density reads the free surface and
-//! the wall rows short); the Taylor-Green vortex's largest speed is less noisy than with the
-//! summed density (disorder no longer reads as compression); the GPU path follows the CPU
-//! reference; the combinations it cannot serve are refused with one line.
+//! the wall rows short); the GPU path follows the CPU reference; the combinations it cannot
+//! serve are refused with one line. The Taylor-Green vortex, whose largest speed it takes
+//! within the issue's 2 %, is examples/taylor_green.toml, run whole in tests/taylor_green.rs.
 mod common;
 
 use common::*;
@@ -63,46 +63,33 @@ fn the_tank_at_rest_settles_without_artificial_viscosity() {
     assert!(rows[0].0 > 0.0, "a particle went through the floor: y = {}", rows[0].0);
 }
 
-/// The Taylor-Green vortex of examples/taylor_green.toml (Re 100, 50 per L, cubic spline
-/// at h/dx = 2, shifting) with the carried density: the largest speed's worst deviation
-/// from the exact decay to t = 2 L/U measured 2.16 % (at t = 0.6), against 3.2 % with the
-/// summed density (tests/taylor_green.rs); the issue asks 2 %, not met. Bound: the measured
-/// value to +-0.2 points (deterministic), and below the summed density's.
-#[test]
-fn the_carried_density_takes_noise_off_the_taylor_green_vortex() {
-    let text = scene_text("taylor_green.toml", &[("shifting = \"delta-plus\"", "shifting = \"delta-plus\"\ndensity = \"continuity\"")]);
-    let (d, _) = curve(Which::Cpu, &text);
-    assert!((d.last().unwrap().t - 2.0).abs() < 1e-9, "ran to the end");
-    let decay = |t: f64| (-8.0 * std::f64::consts::PI.powi(2) * 0.01 * t).exp();
-    let worst = d.iter().map(|s| (s.max_speed / decay(s.t) - 1.0).abs()).fold(0.0, f64::max);
-    eprintln!("taylor-green, carried density: largest speed within {:.2} %", 100.0 * worst);
-    assert!((worst - 0.0216).abs() < 0.002, "largest speed off the exact decay by {:.2} %", 100.0 * worst);
-}
-
 /// GPU (f32) against the CPU reference (f64) over 0.05 s of the tank (gravity, walls) and
-/// of the vortex: measured total energy within 3e-7, largest density error within 1.3e-3
-/// (relative), the vortex's kinetic energy within 2e-7. Bounds 1e-5, 1e-2, 1e-5: f32
-/// rounding of a carried, integrated density; a missing or wrong term differs by percents.
+/// of examples/taylor_green.toml: measured at the last sample total energy within 1.6e-6
+/// (tank) and 1.4e-5 (vortex), kinetic energy of the vortex within 1.6e-5 (relative); the
+/// run's largest compression rho/rho0 - 1 (one particle's) within 0.02 % (tank) and 1.5 %
+/// (vortex) of itself. Bounds 1e-4, 1e-4 and 5 %: f32 rounding of a carried, integrated
+/// density, to which a single particle's extreme is the most sensitive; a missing or wrong
+/// term differs by far more (the summed density's vortex at 0.05 s: tens of percent).
 #[test]
 fn gpu_follows_the_cpu_reference_with_a_carried_density() {
-    let vortex = scene_text(
-        "taylor_green.toml",
-        &[("shifting = \"delta-plus\"", "shifting = \"delta-plus\"\ndensity = \"continuity\""), ("end_time = 2.0", "end_time = 0.05")],
-    );
+    // examples/taylor_green.toml carries its density (tests/taylor_green.rs runs it whole).
+    let vortex = scene_text("taylor_green.toml", &[("end_time = 2.0", "end_time = 0.05")]);
+    assert!(vortex.contains("density = \"continuity\""));
     for (name, text) in [("tank", tank(0.05)), ("vortex", vortex)] {
         let ((gpu, _), (cpu, _)) = (curve(Which::Gpu, &text), curve(Which::Cpu, &text));
         assert_eq!(gpu.len(), cpu.len());
         let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
+        let largest = |d: &[Diagnostics]| d.iter().map(|s| s.density_error_max).fold(0.0, f64::max);
         let (a, b) = (gpu.last().unwrap(), cpu.last().unwrap());
-        let (e, rho, ke) = (rel(a.total_energy, b.total_energy), rel(a.density_error_max, b.density_error_max), rel(a.kinetic_energy, b.kinetic_energy));
+        let (e, rho, ke) = (rel(a.total_energy, b.total_energy), rel(largest(&gpu), largest(&cpu)), rel(a.kinetic_energy, b.kinetic_energy));
         eprintln!("{name}: GPU vs CPU at 0.05 s: total energy {e:.1e}, largest density error {rho:.1e}, kinetic energy {ke:.1e}");
-        assert!(e < 1e-5 && rho < 1e-2, "{name}: total energy {} vs {}, density error {} vs {}", a.total_energy, b.total_energy, a.density_error_max, b.density_error_max);
+        assert!(e < 1e-4 && rho < 0.05, "{name}: total energy {} vs {}, density error {} vs {}", a.total_energy, b.total_energy, largest(&gpu), largest(&cpu));
         if name == "vortex" {
-            assert!(ke < 1e-5, "vortex kinetic energy {} vs {}", a.kinetic_energy, b.kinetic_energy);
+            assert!(ke < 1e-4, "vortex kinetic energy {} vs {}", a.kinetic_energy, b.kinetic_energy);
         }
-        // The carried density moved: the last sample compresses the fluid (the tank under its
-        // weight, the vortex's pressure field), unlike the start.
-        assert!(b.density_error_max > 1e-4, "{name}: the density stayed at rest: {}", b.density_error_max);
+        // The carried density moved: the fluid was compressed (the tank under its weight,
+        // the vortex by its pressure field), unlike the start.
+        assert!(largest(&cpu) > 1e-4, "{name}: the density stayed at rest: {}", largest(&cpu));
     }
 }
 

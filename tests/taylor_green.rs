@@ -188,20 +188,19 @@ fn shifting_keeps_a_dam_break_front_and_its_mass() {
     assert!(gain < 0.15, "shifting added {:.1} % to the dam break's energy", 100.0 * gain);
 }
 
-/// The bundled vortex (examples/taylor_green.toml: shifting, the cubic spline at h/dx = 2,
-/// 50 per L) to t = 2 L/U, and the same with the default kernel and smoothing ratio
-/// (Wendland C2 at 1.3): what the example's kernel buys. The largest speed is a single
-/// particle's, so it carries the noise of the kernel sums on a disordered distribution (the
-/// pressure error is rho c0^2 times the sums' relative error). Measured (CPU reference):
-/// worst deviation of the largest speed from U exp(-8 pi^2 nu t / L^2) 3.2 % (at t = 0.3,
-/// the start's acoustic transient; 2.1 % from t = 0.5), 45 % with the defaults; kinetic
-/// energy within 1.5 % of the exact decay. Bounds: 5 % and 3 % for the example (Wendland C2
-/// at h/dx = 2 gives 7.7 % and 3.0 %, so a kernel mix-up fails; the issue asks 2 % of the
-/// largest speed: not met, README "Particle shifting"), and more than five times the
-/// example's noise with the defaults, so the example's comment and the bench's trade fail
-/// here if either stops holding.
+/// The bundled vortex (examples/taylor_green.toml: shifting, the carried density, the cubic
+/// spline at h/dx = 1.6, 50 per L) to t = 2 L/U; the same with the summed density; and with
+/// the default kernel and smoothing ratio (Wendland C2 at 1.3): what the example's choices
+/// buy. The largest speed is a single particle's, so it carries the noise of the pressure
+/// on a disordered distribution. Measured (CPU reference, deterministic): worst deviation
+/// of the largest speed from U exp(-8 pi^2 nu t / L^2) 1.59 % (at t = 0.28, the start's
+/// acoustic transient; 1.3 % from t = 0.5), kinetic energy within 1.0 % of the exact decay;
+/// 4.3 % with the summed density; 26 % with the defaults. Bounds: the issue's 2 % on the
+/// largest speed, 3 % on the energy; the summed density more than twice as noisy and the
+/// defaults more than five times, so the example's comment and the bench's trade fail here
+/// if they stop holding.
 #[test]
-fn the_example_vortex_keeps_its_largest_speed_within_five_percent() {
+fn the_example_vortex_keeps_its_largest_speed_within_two_percent() {
     let worst = |text: &str| {
         let d = curve(Which::Cpu, text);
         assert!((d.last().unwrap().t - 2.0).abs() < 1e-9, "ran to the end");
@@ -212,15 +211,18 @@ fn the_example_vortex_keeps_its_largest_speed_within_five_percent() {
     };
     let example = scene_text("taylor_green.toml", &[]);
     let (speed, energy) = worst(&example);
-    let narrow = scene_text("taylor_green.toml", &[("kernel = \"cubic-spline\"\nsmoothing_ratio = 2.0", "")]);
+    let (summed, _) = worst(&scene_text("taylor_green.toml", &[("density = \"continuity\"", "")]));
+    let narrow = scene_text("taylor_green.toml", &[("kernel = \"cubic-spline\"\nsmoothing_ratio = 1.6", "")]);
     let (speed_narrow, _) = worst(&narrow);
     eprintln!(
-        "taylor_green.toml: largest speed within {:.1} %, kinetic energy within {:.1} %; with the default kernel the largest speed within {:.1} %",
+        "taylor_green.toml: largest speed within {:.2} %, kinetic energy within {:.2} %; summed density {:.2} %; default kernel {:.1} %",
         100.0 * speed,
         100.0 * energy,
+        100.0 * summed,
         100.0 * speed_narrow
     );
-    assert!(speed < 0.05, "largest speed off the exact decay by {:.1} %", 100.0 * speed);
-    assert!(energy < 0.03, "kinetic energy off the exact decay by {:.1} %", 100.0 * energy);
-    assert!(speed_narrow > 5.0 * speed, "defaults: {:.1} % against {:.1} %", 100.0 * speed_narrow, 100.0 * speed);
+    assert!(speed < 0.02, "largest speed off the exact decay by {:.2} %", 100.0 * speed);
+    assert!(energy < 0.03, "kinetic energy off the exact decay by {:.2} %", 100.0 * energy);
+    assert!(summed > 2.0 * speed, "summed density: {:.2} % against {:.2} %", 100.0 * summed, 100.0 * speed);
+    assert!(speed_narrow > 5.0 * speed, "defaults: {:.1} % against {:.2} %", 100.0 * speed_narrow, 100.0 * speed);
 }

@@ -80,7 +80,7 @@ pub const STUDIES: [(&str, &str); 7] = [
     ("hydrostatic", "tank at rest: resolution, CFL, the carried density without artificial viscosity, backend"),
     ("diffusion", "Fick mixing of a phi step vs erf: resolution, mixture terms, backend"),
     ("gravity-current", "2-D lock exchange vs Benjamin's Fr = 1/2: resolution, reference pressure, the conservative pressure force, dissipation, backend"),
-    ("taylor-green", "Taylor-Green vortex (Re 100) vs its exact decay: resolution, kernel and smoothing ratio, shifting, the carried density, backend"),
+    ("taylor-green", "Taylor-Green vortex (Re 100) vs its exact decay: resolution, kernel and smoothing ratio, shifting, the summed against the carried density, backend"),
 ];
 
 const DAM_BREAK: &str = include_str!("../../examples/dam_break.toml");
@@ -346,8 +346,8 @@ fn gravity_current(size: Size, backends: &[BackendKind]) -> Vec<Case> {
 /// The Taylor-Green vortex (examples/taylor_green.toml) at L/n, to t = 0.2 s (smoke) or
 /// 2 L/U: the largest speed against its exact decay, the trade the smoothing ratio makes
 /// between the particles' noise and the kernel's smoothing of the vortex (the example's cubic
-/// spline at h/dx = 2 against the default Wendland C2 at 1.3, and Wendland C2 at 2), and
-/// what shifting is worth.
+/// spline at h/dx = 1.6 against the default Wendland C2 at 1.3, and Wendland C2 at 1.6),
+/// what shifting is worth, and what the carried density is (`summation`: without it).
 fn taylor_green(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     use crate::model::Shifting;
     let base = parse(TAYLOR_GREEN, "examples/taylor_green.toml");
@@ -365,7 +365,7 @@ fn taylor_green(size: Size, backends: &[BackendKind]) -> Vec<Case> {
         ),
         ("wendland-c2", |s| s.numerics.kernel = KernelKind::WendlandC2, None),
         ("no-shifting", |s| s.numerics.shifting = Shifting::None, None),
-        ("continuity", |s| s.numerics.density = crate::model::Density::Continuity, None),
+        ("summation", |s| s.numerics.density = crate::model::Density::Summation, None),
     ];
     // The field's peak speed is 1 m/s (its expressions' amplitude).
     let (series, until) = match size {
