@@ -1,6 +1,8 @@
 // The continuity equation for a carried density (mirrors src/solver/cpu/continuity.rs):
 // d rho_i/dt = sum_j m_j v_ij . grad W_ij / f_G + sum_w rho_i V_w v_i . grad W_iw / f_G
-//            + delta h c0 sum_j 2 (rho_ji - rho0 g . x_ij / c0^2) (x_j - x_i) . grad W_ij / r^2 V_j
+//            + delta h c0 sum_j 2 (rho_ji - rho_ji^H) (x_j - x_i) . grad W_ij / r^2 V_j,
+// rho_ji^H = rho0 g . x_ij / c0^2 (rho_ij / rho0)^(2 - gamma) the Tait law's hydrostatic
+// difference at the pair's mean density,
 // into acc[i].w, which the kicks integrate into vel.w (the carried density). f_G is
 // P.pressure_scale's gradient factor (1 / pressure_scale).
 
@@ -42,7 +44,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let dj = dens[j];
                 let v_j = 1.0 / dj.x;
                 divergence += dj.y * v_j * dw * dot(vi - vel[j].xyz, d) / r;
-                let dynamic = (dj.y - rho_i) + P.hydrostatic_coef * dot(g, d);
+                // The hydrostatic difference at the pair's own density (continuity.rs).
+                let rho_ij = 0.5 * (rho_i + dj.y) / P.rho0;
+                let dynamic = (dj.y - rho_i) + P.hydrostatic_coef * dot(g, d) * pow(rho_ij, 2.0 - P.gamma);
                 diffused -= 2.0 * dynamic * dw / r * v_j;
             }
         }

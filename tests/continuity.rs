@@ -33,11 +33,11 @@ fn curve(which: Which, text: &str) -> (Vec<Diagnostics>, Option<powder::record::
     (log.diagnostics().unwrap(), log.frames().unwrap().pop())
 }
 
-/// Measured (CPU reference, deterministic; H/20, 4 s): kinetic energy at most 8.2e-5
-/// M g H in [1, 2] s and 5.4e-5 from 3 s, falling (the ramp's sound, damped by the density
-/// diffusion alone: nothing else dissipates here; 6e-6 at 6 s); the total energy creeps up
-/// by about 1.2e-4 M g H per second (4.8e-4 from 0.1 s to 4 s); floor layer 0.22 % under
-/// rho g (H - y). Bounds: the 1e-4 M g H once the ramp's sound has faded (3 s) and
+/// Measured (CPU reference, deterministic; H/20, 4 s): kinetic energy at most 8.3e-5
+/// M g H in [1, 2] s and 4.6e-5 from 3 s, falling (the ramp's sound, damped by the density
+/// diffusion alone: nothing else dissipates here; 1.8e-6 from 8 s in a 10 s run); total
+/// energy drift 4.1e-4 M g H from 0.1 s (7.9e-4 over 10 s); floor layer 1.0 % under rho g
+/// (H - y) at 4 s, while the sound still rings (0.44 % at 10 s). Bounds: the 1e-4 M g H once the ramp's sound has faded (3 s) and
 /// falling, 1e-3 M g H of drift, 2 % on the floor pressure (tests/hydrostatic.rs's), no
 /// particle below the floor.
 #[test]

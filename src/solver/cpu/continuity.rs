@@ -10,9 +10,14 @@
 //! compression reads exactly); walls stand still and lend their rest volume. The last is
 //! Molteni & Colagrossi's (2009) density diffusion, which keeps the carried density
 //! smooth (without it the field decouples particle by particle and the run diverges), on
-//! the dynamic part of the density difference only: rho_ji^H = rho0 g . (x_i - x_j) / c0^2
-//! is the hydrostatic difference, left alone so a tank at rest is not diffused out of its
-//! stratification (Fourtakas, Dominguez, Vacondio & Rogers 2019).
+//! the dynamic part of the density difference only: rho_ji^H is the hydrostatic
+//! difference, left alone so a tank at rest is not diffused out of its stratification
+//! (Fourtakas, Dominguez, Vacondio & Rogers 2019). It is taken at the pair's mean density
+//! rho_ij: dp = rho_ij g . (x_i - x_j) and drho = dp / c^2 with the Tait law's
+//! c^2 = c0^2 (rho_ij/rho0)^(gamma - 1), so rho_ji^H = rho0 g . x_ij / c0^2
+//! (rho_ij/rho0)^(2 - gamma). The linear rho0 g . x_ij / c0^2 alone left a tank at H/20
+//! gaining 1.5e-3 M g H of energy in 10 s (the residual flux of the Tait law's curvature);
+//! at the pair's density 7.9e-4.
 
 use super::forces::FluidView;
 use super::neighbors::{CHUNK, NeighborLists, Search};
@@ -42,7 +47,10 @@ pub fn continuity(params: &Params, fluid: &FluidView, (wall_pos, wall_volume): (
                 let m_j = fluid.rho[j] * fluid.volume[j];
                 divergence += m_j * dw * (vij[0] * d[0] + vij[1] * d[1] + vij[2] * d[2]) / r;
                 let g_d = params.gravity[0] * d[0] + params.gravity[1] * d[1] + params.gravity[2] * d[2];
-                let dynamic = (fluid.rho[j] - rho_i) + hydrostatic * g_d;
+                // The hydrostatic difference at the pair's own density: dp = rho g dz, and
+                // drho = dp / c^2 with the Tait law's c^2 = c0^2 (rho/rho0)^(gamma - 1).
+                let rho_ij = 0.5 * (rho_i + fluid.rho[j]) / params.rho0;
+                let dynamic = (fluid.rho[j] - rho_i) + hydrostatic * g_d * rho_ij.powf(2.0 - params.gamma);
                 // (x_j - x_i) . grad W_ij / |x_ij|^2 = -dW/dr / r.
                 diffused -= 2.0 * dynamic * dw / r * fluid.volume[j];
             }
