@@ -110,10 +110,12 @@ pub fn collect(study: &Study) -> Result<Collected> {
         for (layer, fields) in &layers {
             for (key, what, unit, thresholds) in [("ppr", "peak pressure", "Pa", &m.maps.pressure), ("pft", "peak flow thickness", "m", &m.maps.thickness)] {
                 for &t in thresholds {
-                    let pick = |p: &crate::peaks::Peaks| if key == "ppr" { p.pressure.clone() } else { p.thickness.clone() };
-                    let mut prob = pick(fields[0]);
+                    fn pick<'a>(p: &'a crate::peaks::Peaks, key: &str) -> &'a crate::peaks::raster::Raster {
+                        if key == "ppr" { &p.pressure } else { &p.thickness }
+                    }
+                    let mut prob = pick(fields[0], key).clone();
                     for (c, v) in prob.values.iter_mut().enumerate() {
-                        *v = fields.iter().filter(|p| pick(p).values[c] > t).count() as f64 / n;
+                        *v = fields.iter().filter(|p| pick(p, key).values[c] > t).count() as f64 / n;
                     }
                     let stem = format!("probability_{layer}_{key}_{}", sig(t, 6));
                     let asc = out.join(format!("{stem}.asc"));
