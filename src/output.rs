@@ -61,20 +61,7 @@ pub fn claim(path: &Path, force: bool, flag: &str, inputs: &[&Path]) -> Result<(
 /// unwritable place fails here rather than after the work. `read` also opens it for reading.
 pub fn create(path: &Path, force: bool, flag: &str, inputs: &[&Path], read: bool) -> Result<File> {
     claim(path, force, flag, inputs)?;
-    let mut o = OpenOptions::new();
-    o.read(read).write(true);
-    match std::fs::metadata(path) {
-        // Allowed by claim: --force on a regular file, or a device or pipe.
-        Ok(m) => o.truncate(m.is_file()),
-        // Atomic: a file that appeared since `claim` is not overwritten.
-        Err(_) => o.create_new(true),
-    };
-    o.open(path).map_err(|e| match e.kind() {
-        ErrorKind::AlreadyExists => {
-            Error::input(format!("{flag} {}: the file exists; pass --force to overwrite it, or name another file", path.display()))
-        }
-        _ => Error::Io(format!("{flag} {}: cannot create the file: {e}", path.display())),
-    })
+    open(path, flag, read, true).map(|(file, _)| file)
 }
 
 /// [`create`] for a file that stays locked while it is written: opened without truncating,
@@ -83,18 +70,7 @@ pub fn create(path: &Path, force: bool, flag: &str, inputs: &[&Path], read: bool
 /// handle duplicated from it).
 pub fn create_locked(path: &Path, force: bool, flag: &str, inputs: &[&Path], read: bool) -> Result<File> {
     claim(path, force, flag, inputs)?;
-    let mut o = OpenOptions::new();
-    o.read(read).write(true);
-    let existing = std::fs::metadata(path).ok();
-    if existing.is_none() {
-        o.create_new(true);
-    }
-    let file = o.open(path).map_err(|e| match e.kind() {
-        ErrorKind::AlreadyExists => {
-            Error::input(format!("{flag} {}: the file exists; pass --force to overwrite it, or name another file", path.display()))
-        }
-        _ => Error::Io(format!("{flag} {}: cannot create the file: {e}", path.display())),
-    })?;
+    let (file, existing) = open(path, flag, read, false)?;
     // Devices and pipes (`-o /dev/null`, shared by any number of runs) are not locked.
     let regular = existing.as_ref().is_none_or(|m| m.is_file());
     if regular && !lock(&file, true) {
@@ -107,6 +83,26 @@ pub fn create_locked(path: &Path, force: bool, flag: &str, inputs: &[&Path], rea
         file.set_len(0).map_err(|e| Error::Io(format!("{flag} {}: cannot truncate the file: {e}", path.display())))?;
     }
     Ok(file)
+}
+
+/// Opens a path [`claim`] allowed for writing, with what was there before it: an existing
+/// regular file (truncated when `truncate`), a device or pipe as it is, or a new file
+/// created atomically (one that appeared since `claim` is not overwritten).
+fn open(path: &Path, flag: &str, read: bool, truncate: bool) -> Result<(File, Option<std::fs::Metadata>)> {
+    let mut o = OpenOptions::new();
+    o.read(read).write(true);
+    let existing = std::fs::metadata(path).ok();
+    match &existing {
+        Some(m) => o.truncate(truncate && m.is_file()),
+        None => o.create_new(true),
+    };
+    let file = o.open(path).map_err(|e| match e.kind() {
+        ErrorKind::AlreadyExists => {
+            Error::input(format!("{flag} {}: the file exists; pass --force to overwrite it, or name another file", path.display()))
+        }
+        _ => Error::Io(format!("{flag} {}: cannot create the file: {e}", path.display())),
+    })?;
+    Ok((file, existing))
 }
 
 /// Whether a process holds `path`'s write lock now (a run writing that log). False for a

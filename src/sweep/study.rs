@@ -285,17 +285,14 @@ fn write_study(
     for (m, scene_text) in scenes {
         put(&dir.join(m.scene()), scene_text.as_bytes(), "the scene the sweep now gives this member (was the base scene edited?)", written)?;
     }
-    let sweep_copy = dir.join("sweep.toml");
-    let existed = sweep_copy.exists();
-    std::fs::write(&sweep_copy, sweep_text).map_err(|e| io(&sweep_copy, e))?;
-    if !existed {
-        written.files.push(sweep_copy);
-    }
-    let json = serde_json::to_string_pretty(manifest).map_err(|e| Error::Internal(e.to_string()))?;
-    let existed = manifest_path.exists();
-    std::fs::write(&manifest_path, json + "\n").map_err(|e| io(&manifest_path, e))?;
-    if !existed {
-        written.files.push(manifest_path);
+    // The sweep's copy and the manifest are rewritten on every run (same sweep, same text).
+    let json = serde_json::to_string_pretty(manifest).map_err(|e| Error::Internal(e.to_string()))? + "\n";
+    for (path, bytes) in [(dir.join("sweep.toml"), sweep_text.as_bytes()), (manifest_path, json.as_bytes())] {
+        let existed = path.exists();
+        std::fs::write(&path, bytes).map_err(|e| io(&path, e))?;
+        if !existed {
+            written.files.push(path);
+        }
     }
     Ok(())
 }
