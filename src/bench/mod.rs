@@ -131,10 +131,11 @@ fn run_case(case: &Case, log_path: &Path) -> Result<RunResult> {
     let memory = backend.memory_bytes();
     let profile = backend.profile(summary.t, PROFILE_STEPS)?;
     let reader = LogReader::open(log_path)?;
+    let diags = reader.diagnostics()?;
     let error = match case.metric {
         Metric::DamBreakFront { a } => {
             let g = res.params.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
-            reference::dam_break_front_error(&reader.diagnostics()?, a, g)
+            reference::dam_break_front_error(&diags, a, g)
         }
         Metric::Hydrostatic => reference::hydrostatic_error(&res, &reader.frames()?),
         Metric::Diffusion { kappa, period } => match reader.frames()?.last() {
@@ -142,14 +143,14 @@ fn run_case(case: &Case, log_path: &Path) -> Result<RunResult> {
             None => f64::NAN,
         },
         Metric::GravityCurrentFroude { depth, reduced_gravity } => {
-            let fr = reference::lock_exchange_froude(&reader.diagnostics()?, depth, reduced_gravity);
+            let fr = reference::lock_exchange_froude(&diags, depth, reduced_gravity);
             (fr / 0.5 - 1.0).abs()
         }
         Metric::TaylorGreenSpeed { speed, viscosity, length } => {
-            reference::taylor_green_speed_error(&reader.diagnostics()?, speed, viscosity, length)
+            reference::taylor_green_speed_error(&diags, speed, viscosity, length)
         }
     };
-    let density_error_max = reader.diagnostics()?.iter().map(|d| d.density_error_max).fold(0.0, f64::max);
+    let density_error_max = diags.iter().map(|d| d.density_error_max).fold(0.0, f64::max);
     let p = &res.params;
     let particles = res.fluid_particles + res.wall_particles;
     Ok(RunResult {

@@ -151,6 +151,8 @@ pub fn report(reader: &LogReader, diags: &[Diagnostics]) -> Value {
         Value::from(s)
     };
     let diag_cost = reader.last_read_cost();
+    // The largest compression: among the extremes, and what the sound speed bought.
+    let density_max = extreme(diags, |d| d.density_error_max, true);
     let mut r = json!({
         "file": reader.path().display().to_string(),
         "bytes": integrity.file_bytes,
@@ -190,7 +192,7 @@ pub fn report(reader: &LogReader, diags: &[Diagnostics]) -> Value {
             "bytes_read": diag_cost.bytes,
         },
         "extremes": {
-            "density_error_max": extreme(diags, |d| d.density_error_max, true),
+            "density_error_max": density_max,
             "density_error_mean": extreme(diags, |d| d.density_error_mean, true),
             "max_speed": extreme(diags, |d| d.max_speed, true),
             "kinetic_energy": extreme(diags, |d| d.kinetic_energy, true),
@@ -199,7 +201,7 @@ pub fn report(reader: &LogReader, diags: &[Diagnostics]) -> Value {
             "dt_max": extreme(diags, |d| d.dt, true),
         },
         "drift": drift(diags),
-        "sound_speed": sound_speed(reader, diags),
+        "sound_speed": sound_speed(reader, &density_max),
     });
     if reader.dimensions() == 2
         && let Value::Object(m) = &mut r
@@ -212,10 +214,9 @@ pub fn report(reader: &LogReader, diags: &[Diagnostics]) -> Value {
 /// The run's sound speed and what it bought: c0, the rule that set it (the scene's own
 /// value, or `sound_speed_factor` times the expected speed U, which aims at a density
 /// variation of about (U/c0)^2), and the largest relative compression the run reached.
-fn sound_speed(reader: &LogReader, diags: &[Diagnostics]) -> Value {
+fn sound_speed(reader: &LogReader, reached: &Value) -> Value {
     let Some(resolved) = reader.resolved_scene() else { return Value::Null };
     let Some(c0) = resolved["params"]["c0"].as_f64() else { return Value::Null };
-    let reached = extreme(diags, |d| d.density_error_max, true);
     let numerics = &resolved["scene"]["numerics"];
     match numerics["sound_speed_factor"].as_f64().filter(|_| numerics["sound_speed"].is_null()) {
         Some(f) if f > 0.0 => json!({
