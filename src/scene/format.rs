@@ -453,7 +453,7 @@ pub struct Numerics {
     pub shifting: Shifting,
     /// How density is known: `summation` (the default: summed from the neighbours every
     /// step) or `continuity` (carried by each particle, integrated from the continuity
-    /// equation with density diffusion). See README, "Particle shifting".
+    /// equation with density diffusion). See README, "A carried density".
     #[serde(default, skip_serializing_if = "Density::is_default")]
     pub density: Density,
     /// With `density = "continuity"`: Molteni & Colagrossi's density diffusion coefficient
@@ -498,7 +498,7 @@ fn default_true() -> bool {
 fn default_density_diffusion() -> f64 {
     0.3
 }
-fn is_default_density_diffusion(d: &f64) -> bool {
+pub(super) fn is_default_density_diffusion(d: &f64) -> bool {
     *d == default_density_diffusion()
 }
 

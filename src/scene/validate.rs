@@ -301,7 +301,7 @@ pub(super) fn validate(s: &Scene) -> Check {
         if n.pressure_force == PressureForce::Conservative {
             return refuse("pressure_force = \"conservative\"", "the conservative force is the gradient of the summed density's elastic energy");
         }
-    } else if n.density_diffusion != 0.3 {
+    } else if !super::format::is_default_density_diffusion(&n.density_diffusion) {
         return Err(format!("numerics.density_diffusion = {} without numerics.density = \"continuity\": the summed density has no diffusion; remove it or set density = \"continuity\"", n.density_diffusion));
     }
     if n.stiffness == Stiffness::PerPhase && n.formulation == Formulation::Thesis {

@@ -38,4 +38,3 @@ pub fn kick(dt: f64, vel: &mut [[f64; 3]], acc: &[[f64; 3]]) {
 pub fn half_step(dt: f64, q: &mut [f64], rate: &[f64]) {
     q.par_iter_mut().zip(rate).with_min_len(1024).for_each(|(f, d)| *f += 0.5 * dt * d);
 }
-
