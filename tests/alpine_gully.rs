@@ -29,10 +29,10 @@ fn the_gully_avalanche_stops_in_the_valley_and_maps_its_peaks() {
     assert!(diags.iter().all(|d| d.total_mass == m0), "total mass changed");
     assert!(frames.iter().all(|f| f.position.len() == res.fluid_particles));
     let dx = res.params.dx;
-    // Through the terrain: below its wall (wall_layers x dx deep), where nothing holds a
+    // Through the terrain: below its wall (terrain_wall_layers x dx deep), where nothing holds a
     // particle any more; none may be. Inside the wall's first spacing is where a thin
     // deposit settles (see below).
-    let thickness = res.params.wall_layers as f64 * dx;
+    let thickness = res.params.terrain_wall_layers as f64 * dx;
     let (mut lowest, mut through) = (f64::MAX, 0usize);
     for f in &frames {
         for x in &f.position {

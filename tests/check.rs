@@ -496,12 +496,15 @@ fn perturbed_scenes_fail_and_name_the_curve() {
         ke["worst"]["relative_deviation"].as_f64().unwrap() < -0.1,
         "{ke}"
     );
-    // The picture: a PNG, 1120 pixels wide, one row per curve.
+    // The picture: a PNG, 1120 pixels wide, one row per curve of the golden (its 9: mass,
+    // the two density errors, the four energies, the largest speed, the front).
     let bytes = std::fs::read(&png).expect("--plot wrote the PNG");
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     let width = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
     let height = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
-    assert_eq!((width, height), (1120, 56 + 7 * 250));
+    let rows = std::fs::read_to_string(golden_path("poiseuille")).unwrap().matches("\"tolerance\"").count() as u32;
+    assert_eq!(rows, 9, "the poiseuille golden's curves");
+    assert_eq!((width, height), (1120, 56 + rows * 250));
 
     // The text report names the curve, the first time outside, value vs expected.
     let o = powder(

@@ -28,9 +28,9 @@ fn a_block_on_the_parabolic_slope_stops_on_its_energy_line() {
     let m0 = diags[0].total_mass;
     assert!(diags.iter().all(|d| d.total_mass == m0), "total mass changed");
 
-    // No particle through the terrain: none below its wall (wall_layers x dx deep), in any
+    // No particle through the terrain: none below its wall (terrain_wall_layers x dx deep), in any
     // frame; and none deeper than one dx inside it.
-    let thickness = res.params.wall_layers as f64 * dx;
+    let thickness = res.params.terrain_wall_layers as f64 * dx;
     let mut deepest = f64::MAX;
     for f in &frames {
         let through = f.position.iter().filter(|x| {

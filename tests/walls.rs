@@ -125,3 +125,104 @@ fn tilted_gravity_points_down_the_tilt() {
     let g = Gravity { vector: None, magnitude: Some(9.81), tilt_deg: Some(30.0), ramp_time: 0.0 }.acceleration();
     assert!((g[0] - 4.905).abs() < 1e-9 && (g[1] + 9.81 * 30f64.to_radians().cos()).abs() < 1e-9 && g[2] == 0.0);
 }
+
+/// The box's walls are as deep as the kernel needs and no deeper
+/// (`wall_layers_for` in src/scene/resolve/lattice.rs): for every kernel and smoothing
+/// ratio, in 2-D and 3-D, a probe from a quarter spacing to two spacings above the floor
+/// sees the same kernel sum from the placed walls as from a half-space of lattice layers
+/// twice the support deep, and at a quarter spacing the deepest placed layer still carries
+/// weight (one layer fewer would leave the sum short); under the conservative force the
+/// walls are deep enough for the first layer's own summation density, and shifting keeps
+/// that depth.
+#[test]
+fn box_walls_are_as_deep_as_the_support_needs() {
+    for dims in [2usize, 3] {
+        for kernel in ["wendland-c2", "cubic-spline"] {
+            for ratio in [0.8, 1.0, 1.3, 1.6, 2.0, 2.5] {
+                let dx = 0.01;
+                let text = if dims == 2 {
+                    format!(
+                        "name = \"w\"\n[domain]\ndimensions = 2\nmin = [0.0, 0.0]\nmax = [0.3, 0.2]\n[gravity]\nvector = [0.0, -9.81]\n\
+                         [[fluid]]\nmin = [0.0, 0.0]\nmax = [0.3, 0.1]\n[resolution]\nspacing = {dx}\n\
+                         [numerics]\nkernel = \"{kernel}\"\nsmoothing_ratio = {ratio}\n[output]\nend_time = 0.01\nframe_every = 0.01\n"
+                    )
+                } else {
+                    format!(
+                        "name = \"w\"\n[domain]\nmin = [0.0, 0.0, 0.0]\nmax = [0.3, 0.2, 0.3]\n[gravity]\nvector = [0.0, -9.81, 0.0]\n\
+                         [[fluid]]\nmin = [0.0, 0.0, 0.0]\nmax = [0.3, 0.1, 0.3]\n[resolution]\nspacing = {dx}\n\
+                         [numerics]\nkernel = \"{kernel}\"\nsmoothing_ratio = {ratio}\n[output]\nend_time = 0.01\nframe_every = 0.01\n"
+                    )
+                };
+                let res = resolve(&text, &Overrides::default());
+                let p = &res.params;
+                let k = p.kernel();
+                let support = 2.0 * p.h;
+                let layers = p.wall_layers as i64;
+                let n = (support / dx).ceil() as i64 + 1;
+                let deep = 2 * n;
+                // The middle of the floor, on a lattice column (x and z at a particle's).
+                let (cx, cz) = (0.155, if dims == 3 { 0.155 } else { 0.0 });
+                let zs = if dims == 3 { -n..=n } else { 0..=0 };
+                // A half-space `deep` layers deep under the floor, probe at height d.
+                let half_space = |d: f64, only_layer: Option<i64>| -> f64 {
+                    let mut s = 0.0;
+                    for l in 0..deep {
+                        if only_layer.is_some_and(|o| o != l) {
+                            continue;
+                        }
+                        for i in -n..=n {
+                            for kk in zs.clone() {
+                                let (x, y, z) = (i as f64 * dx, -(l as f64 + 0.5) * dx - d, kk as f64 * dx);
+                                s += k.w((x * x + y * y + z * z).sqrt());
+                            }
+                        }
+                    }
+                    s
+                };
+                for d in [0.25, 0.5, 1.0, 1.5, 2.0] {
+                    let probe = [cx, d * dx, cz];
+                    let placed: f64 = res
+                        .wall_pos
+                        .iter()
+                        .map(|w| {
+                            let r = [probe[0] - w[0], probe[1] - w[1], probe[2] - w[2]];
+                            k.w((r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt())
+                        })
+                        .sum();
+                    let full = half_space(d * dx, None);
+                    // 1e-12: the two sums hold the same terms in different orders (f64);
+                    // both are 0 where the probe is beyond the support of every layer.
+                    assert!(
+                        (placed - full).abs() <= 1e-12 * full,
+                        "{dims}-D {kernel} h/dx {ratio}: {layers} wall layers give a kernel sum {placed} at {d} dx above the floor, a full half-space {full}"
+                    );
+                }
+                let deepest = half_space(0.25 * dx, Some(layers - 1));
+                assert!(deepest > 0.0, "{dims}-D {kernel} h/dx {ratio}: the deepest of {layers} wall layers is outside the support of a particle dx/4 off the wall");
+
+                // Under the conservative force a wall particle has its own summation
+                // density: the first layer's, over the walls and the fluid above it, must
+                // be the full lattice's sum, as a fluid particle's inside is.
+                let cons = resolve(&text.replace("[numerics]\n", "[numerics]\npressure_force = \"conservative\"\n"), &Overrides::default());
+                let first = [cx, -0.5 * dx, cz];
+                let sum_at = |x: [f64; 3], pts: &[[f64; 3]]| -> f64 {
+                    pts.iter().map(|w| k.w(((x[0] - w[0]).powi(2) + (x[1] - w[1]).powi(2) + (x[2] - w[2]).powi(2)).sqrt())).sum()
+                };
+                let own = sum_at(first, &cons.wall_pos) + sum_at(first, &cons.fluid_pos);
+                let inside = sum_at([cx, 0.05 - 0.5 * dx, cz], &cons.fluid_pos);
+                assert!(
+                    (own / inside - 1.0).abs() < 1e-12,
+                    "{dims}-D {kernel} h/dx {ratio}, conservative: {} wall layers give the first layer a sum {own}, the fluid inside {inside}",
+                    cons.params.wall_layers
+                );
+                // Shifting keeps the deeper wall too (it carries particles closer to a
+                // wall than the pressure lets them come); it needs h/dx >= 1.
+                if ratio >= 1.0 {
+                    let shifted = resolve(&text.replace("[numerics]\n", "[numerics]\nshifting = \"delta-plus\"\n"), &Overrides::default());
+                    assert_eq!(shifted.params.wall_layers, cons.params.wall_layers, "{dims}-D {kernel} h/dx {ratio}: wall layers with shifting");
+                }
+                eprintln!("{dims}-D {kernel} h/dx {ratio}: {layers} wall layers, {} under the conservative force or shifting", cons.params.wall_layers);
+            }
+        }
+    }
+}

@@ -147,8 +147,13 @@ pub struct Params {
     /// Unit vector along which the front is measured.
     pub front_dir: [f64; 3],
     pub grid: Grid,
-    /// Number of wall particle layers (covers one kernel support).
+    /// Wall particle layers of the box and of inclined planes: as few as keep the kernel
+    /// sum of a fluid particle at the wall complete (see README, "Scenes").
     pub wall_layers: u32,
+    /// Wall particle layers under a terrain, one more than `wall_layers`: its wall columns
+    /// are not aligned with the fluid's lattice, and a thin layer on a steep slope sinks up
+    /// to a spacing into the wall before the wall completes its kernel sum.
+    pub terrain_wall_layers: u32,
 }
 
 impl Params {

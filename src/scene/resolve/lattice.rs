@@ -6,7 +6,7 @@
 
 use super::Overrides;
 use crate::model::{Grid, kernel::Kernel};
-use crate::scene::{Formulation, Resolution, Scene};
+use crate::scene::{Formulation, PressureForce, Resolution, Scene, Shifting};
 use crate::{Error, Result};
 
 /// Largest number of grid cells we allocate tables for.
@@ -25,7 +25,12 @@ pub(super) struct Lattice {
     pub h: f64,
     pub kernel: Kernel,
     pub wall_layers: u32,
+    /// `wall_layers` x dx: how far the box's and the planes' walls reach.
     pub thickness: f64,
+    /// One layer more under a terrain (see `Params::terrain_wall_layers`).
+    pub terrain_wall_layers: u32,
+    /// `terrain_wall_layers` x dx, normal to the terrain.
+    pub terrain_thickness: f64,
     pub grid: Grid,
     pub ambient: bool,
 }
@@ -127,8 +132,10 @@ fn lattice_of(scene: &Scene) -> Result<Lattice> {
     let h = num.smoothing_ratio * dx;
     let kernel = Kernel::new(num.kernel, h, dims as u32);
     let support = kernel.support();
-    let wall_layers = (support / dx - 1e-9).ceil() as u32;
+    let wall_layers = wall_layers_for(support, dx, num.pressure_force, num.shifting);
     let thickness = wall_layers as f64 * dx;
+    let terrain_wall_layers = wall_layers + 1;
+    let terrain_thickness = terrain_wall_layers as f64 * dx;
 
     for a in d.axes() {
         if d.periodic[a] && dmax[a] - d.min[a] < 2.0 * support {
@@ -168,7 +175,33 @@ fn lattice_of(scene: &Scene) -> Result<Lattice> {
             grid.cell_count()
         )));
     }
-    Ok(Lattice { dims, dx, dmax, n_axis, h, kernel, wall_layers, thickness, grid, ambient })
+    Ok(Lattice { dims, dx, dmax, n_axis, h, kernel, wall_layers, thickness, terrain_wall_layers, terrain_thickness, grid, ambient })
+}
+
+/// The wall layers a kernel of this support needs: as few as keep a fluid particle's
+/// support complete. Layer k sits at depth (k + 1/2) dx under the wall's surface and the
+/// fluid's first layer dx/2 above it, so at rest layer k is (k + 1) dx away; a particle
+/// pressed to a quarter spacing off the surface, closer than the wall's pressure lets the
+/// fluid come in practice, still sees every layer closer than the support if
+/// (k + 3/4) dx < support. That gives 2 layers at Wendland C2 or the cubic spline with
+/// h = 1.3 dx (support 2.6 dx) and 3 at h = 1.6 dx; a third layer at 1.3 was (3 dx) outside
+/// every resting fluid particle's support and cost a third of the wall particles.
+///
+/// Two cases keep ceil(support / dx) layers, one more at these ratios:
+/// - `pressure_force = "conservative"`: each wall particle has its own summation density,
+///   and the layers the fluid sees need the layers behind them for it (with one layer
+///   fewer the first layer's rest sum falls short, the wall turns soft and an inviscid
+///   closed box no longer keeps its energy);
+/// - `shifting`: the shift moves particles by up to a tenth of a spacing per step whatever
+///   the pressure, and in an impact it carries some closer to a wall than the pressure
+///   lets them come; with the thinner wall the 2-D dam break's surge on the far wall then
+///   gained 56 % of its energy (tests/taylor_green.rs), with the deeper one 3 %.
+pub(super) fn wall_layers_for(support: f64, dx: f64, force: PressureForce, shifting: Shifting) -> u32 {
+    let s = support / dx;
+    if force == PressureForce::Conservative || shifting != Shifting::None {
+        return (s - 1e-9).ceil() as u32;
+    }
+    (s - 0.75 - 1e-9).ceil().max(1.0) as u32
 }
 
 /// Total volume of the fluid blocks and release areas (their area in 2-D; overlaps counted

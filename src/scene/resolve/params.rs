@@ -16,7 +16,7 @@ use crate::{Error, Result};
 /// placed fluid's phi range, the thesis formulation's fixed step, and the per-particle
 /// volume and mass at rest density on the lattice.
 pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Params> {
-    let Lattice { dims, dx, dmax, h, kernel, wall_layers, grid, ambient, .. } = lat;
+    let Lattice { dims, dx, dmax, h, kernel, wall_layers, terrain_wall_layers, grid, ambient, .. } = lat;
     let d = &scene.domain;
     let num = &scene.numerics;
     let g = scene.gravity.acceleration();
@@ -105,6 +105,7 @@ pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Param
         front_dir: normalize(scene.output.front_direction),
         grid,
         wall_layers,
+        terrain_wall_layers,
     })
 }
 

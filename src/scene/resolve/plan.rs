@@ -93,7 +93,7 @@ pub(super) fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
     let terrain: u64 = match scene.terrain.as_ref().and_then(|t| t.ground()) {
         Some(_) => {
             let columns: u64 = [0, 2].into_iter().map(padded_axis).product();
-            columns * ((layers as f64 / steepest).ceil() as u64 + 1)
+            columns * ((lat.terrain_wall_layers as f64 / steepest).ceil() as u64 + 1)
         }
         None => 0,
     };

@@ -1,8 +1,8 @@
 //! Placing the walls: the static boundary particles of the domain's box, of the inclined
 //! planes and of the terrain.
 //!
-//! Each wall is `wall_layers` deep, so a fluid particle touching it has a full kernel
-//! support of particles; walls are placed box first, then each plane, then the terrain,
+//! Each wall is `wall_layers` deep (a terrain's one layer more), so a fluid particle
+//! touching it has a full kernel support of particles; walls are placed box first, then each plane, then the terrain,
 //! and that order is the boundary particles' order in every log.
 
 use super::Surfaces;
@@ -35,8 +35,8 @@ fn index_range(d: &Domain, lat: &Lattice, a: usize) -> (i64, i64) {
 }
 
 /// Box walls: lattice points outside the interior on a non-periodic axis, within the
-/// wall thickness. Points deep under an inclined plane or the terrain are dropped: no
-/// fluid particle comes near enough to see them.
+/// wall thickness. Points deeper under an inclined plane than its wall, or under the
+/// terrain than its wall, are dropped: no fluid particle comes near enough to see them.
 fn box_walls(d: &Domain, lat: &Lattice, surfaces: &Surfaces, out: &mut Vec<[f64; 3]>) {
     let (n_axis, thickness) = (lat.n_axis, lat.thickness);
     let lattice = |a: usize, i: i64| lat.coord(&d.min, a, i);
@@ -51,7 +51,7 @@ fn box_walls(d: &Domain, lat: &Lattice, surfaces: &Surfaces, out: &mut Vec<[f64;
                 }
                 let x = [lattice(0, i), lattice(1, j), lattice(2, k)];
                 if surfaces.planes.iter().any(|pl| Surfaces::signed(x, pl) < -thickness)
-                    || surfaces.above(x).is_some_and(|s| s < -thickness)
+                    || surfaces.above(x).is_some_and(|s| s < -lat.terrain_thickness)
                 {
                     continue;
                 }
@@ -126,7 +126,7 @@ fn plane_lattice(p0: [f64; 3], n: [f64; 3], d: &Domain, lat: &Lattice, out: &mut
 }
 
 /// Terrain walls: under each lattice column, wall particles from normal depth dx/2 down to
-/// the wall thickness, spaced dx vertically (so their number density is 1/dx^3 at any
+/// the terrain's wall thickness, spaced dx vertically (so their number density is 1/dx^3 at any
 /// slope, as on the plane lattice; 1/dx^2 under a 2-D scene's profile, whose columns are
 /// the lattice's x positions on the plane z = 0), kept inside the domain extended by the
 /// wall thickness.
@@ -139,7 +139,7 @@ fn terrain_walls(dem: &Ground, d: &Domain, lat: &Lattice, out: &mut Vec<[f64; 3]
             let (x, z) = (lattice(0, i), lattice(2, k));
             let (h, ny) = (dem.height(x, z), dem.normal_y(x, z));
             let mut y = h - 0.5 * dx / ny;
-            while (h - y) * ny < thickness {
+            while (h - y) * ny < lat.terrain_thickness {
                 if y >= d.min[1] - thickness && y < dmax[1] + thickness {
                     out.push([x, y, z]);
                 }
