@@ -20,7 +20,6 @@ fn tank(end: f64) -> String {
         "hydrostatic_2d.toml",
         &[
             ("spacing = 0.0025", "spacing = 0.005"),
-            ("artificial_viscosity = 0.1", "density = \"continuity\""),
             ("end_time = 0.3", &format!("end_time = {end}")),
         ],
     )
@@ -96,10 +95,10 @@ fn gpu_follows_the_cpu_reference_with_a_carried_density() {
 #[test]
 fn combinations_without_a_carried_density_are_refused_with_one_line() {
     for (edit, expect) in [
-        (("[numerics]", "[numerics]\ndensity = \"continuity\"\nformulation = \"thesis\""), "thesis"),
-        (("[numerics]", "[numerics]\ndensity = \"continuity\"\npressure_force = \"conservative\""), "conservative"),
-        (("[numerics]", "[numerics]\ndensity_diffusion = 0.2"), "without numerics.density = \"continuity\""),
-        (("[numerics]", "[numerics]\ndensity = \"continuity\"\ndensity_diffusion = 2.0"), "density_diffusion = 2 is out of range"),
+        (("density = \"continuity\"", "density = \"continuity\"\nformulation = \"thesis\""), "thesis"),
+        (("density = \"continuity\"", "density = \"continuity\"\npressure_force = \"conservative\""), "conservative"),
+        (("density = \"continuity\"", "density_diffusion = 0.2"), "without numerics.density = \"continuity\""),
+        (("density = \"continuity\"", "density = \"continuity\"\ndensity_diffusion = 2.0"), "density_diffusion = 2 is out of range"),
     ] {
         let text = scene_text("hydrostatic_2d.toml", &[edit]);
         let e = powder::scene::parse(&text, "tank.toml").unwrap_err().to_string();

@@ -97,7 +97,7 @@ fn tank(numerics: &str, end: f64) -> (Vec<Diagnostics>, f64, f64) {
     let text = scene_text(
         "hydrostatic_2d.toml",
         &[
-            ("artificial_viscosity = 0.1   # damps what sound the ramp still excites", numerics),
+            ("density = \"continuity\"", numerics),
             ("spacing = 0.0025      # 40 particles over the depth H = 0.1 m", "spacing = 0.005"),
             ("end_time = 0.3", &format!("end_time = {end}")),
             ("frame_every = 0.025", &format!("frame_every = {frame}")),

@@ -4,6 +4,9 @@
 //! The tank is a 2-D case, so it runs in 2-D (examples/hydrostatic_2d.toml): 40 particles
 //! over the depth in 1600 particles, where the 3-D slab of examples/hydrostatic.toml had 20
 //! in 2400 (the slab still runs in `powder check`'s goldens and in tests/dimensions.rs).
+//! Both carry the density (`numerics.density = "continuity"`) and have no artificial
+//! viscosity (measured: floor -0.21 %, layers within 1.2 %; with the summed density and
+//! alpha = 0.1, which they had before, -0.56 % and 1.1 %).
 mod common;
 
 use common::*;

@@ -140,7 +140,7 @@ fn shifting_leaves_a_fluid_at_rest_alone() {
             "hydrostatic_2d.toml",
             &[
                 ("spacing = 0.0025      # 40 particles over the depth H = 0.1 m", "spacing = 0.01"),
-                ("artificial_viscosity = 0.1   # damps what sound the ramp still excites", &format!("artificial_viscosity = 0.1\nshifting = \"{shifting}\"")),
+                ("density = \"continuity\"", &format!("artificial_viscosity = 0.1\nshifting = \"{shifting}\"")),
             ],
         )
     };

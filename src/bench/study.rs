@@ -77,7 +77,7 @@ pub const STUDIES: [(&str, &str); 7] = [
     ("validation", "all of the below"),
     ("dam-break", "Martin & Moyce dam break: resolution, kernel, smoothing ratio, CFL, viscosity, formulation, sound speed, backend"),
     ("dimensions", "the dam break in 2-D against its 3-D periodic slab (8 layers) at equal in-plane resolution: speed and error"),
-    ("hydrostatic", "tank at rest: resolution, CFL, the carried density without artificial viscosity, backend"),
+    ("hydrostatic", "tank at rest: resolution, CFL, the summed density with artificial viscosity against the carried one, backend"),
     ("diffusion", "Fick mixing of a phi step vs erf: resolution, mixture terms, backend"),
     ("gravity-current", "2-D lock exchange vs Benjamin's Fr = 1/2: resolution, reference pressure, the conservative pressure force, dissipation, backend"),
     ("taylor-green", "Taylor-Green vortex (Re 100) vs its exact decay: resolution, kernel and smoothing ratio, shifting, the summed against the carried density, backend"),
@@ -237,10 +237,12 @@ fn hydrostatic(size: Size, backends: &[BackendKind]) -> Vec<Case> {
     };
     let variants: Vec<Variant> = vec![
         ("cfl-0.125", |s| s.numerics.cfl = 0.125, None),
-        // The carried density without artificial viscosity (tests/continuity.rs).
-        ("continuity", |s| {
-            s.numerics.density = crate::model::Density::Continuity;
-            s.numerics.artificial_viscosity = 0.0;
+        // The example's former scheme: the summed density, with Monaghan's artificial
+        // viscosity (alpha 0.1) to damp the ramp's sound, where the base carries the
+        // density and has none (tests/continuity.rs).
+        ("summation-av", |s| {
+            s.numerics.density = crate::model::Density::Summation;
+            s.numerics.artificial_viscosity = 0.1;
         }, None),
     ];
     let series = resolutions(size, &[8, 12], &[10, 14, 20], &[10, 14, 20, 28]);
