@@ -12,7 +12,7 @@ readback and log writing (about 1 % of it, see `powder bench`).
 
 Settings: powder as bundled (and its front, like SPlisHSPlasH's here, is the largest x of
 any fluid particle) (Wendland C2, h = 1.3 dx, CFL 0.25 on its sound speed
-c0 = 10 sqrt(2 g 2a), alpha = 0.02). SPlisHSPlasH WCSPH with the same sound speed (stiffness
+c0 = 10 sqrt(2 g 2a), the Riemann dissipation; before 2026-12-21 alpha = 0.02). SPlisHSPlasH WCSPH with the same sound speed (stiffness
 B = rho0 c0^2 / 7, exponent 7) and the same fixed step as powder's CFL gives, so both take
 the same number of steps; DFSPH with its own CFL step (its point: far fewer, costlier steps).
 Viscosity: SPlisHSPlasH's standard (XSPH-type) viscosity 0.01, its default.

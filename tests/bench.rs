@@ -47,7 +47,7 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
         }
     }
     let variants: Vec<&str> = rows(&v, "dam-break").iter().map(|r| r["variant"].as_str().unwrap()).collect();
-    for want in ["base", "cubic-spline", "h-1.6dx", "cfl-0.125", "laminar", "thesis", "c0-5U", "c0-20U"] {
+    for want in ["base", "cubic-spline", "h-1.6dx", "cfl-0.125", "artificial-viscosity", "thesis", "c0-5U", "c0-20U"] {
         assert!(variants.contains(&want), "{want} missing from {variants:?}");
     }
     // The sound speed's trade at the middle resolution: half the default c0 takes fewer
@@ -77,7 +77,7 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
     assert!(order > 1.5, "diffusion error order {order:.2} (measured 2.31): {base:?}");
     // The dam break's front error (the slab, T <= 1.2, a/8 and a/10) stays within the
     // dam-break test's 10 % bound: measured 8.2 % and 8.0 % (base), 8.1 % (cubic spline),
-    // 8.6 % (h = 1.6 dx), 8.0 % (cfl 0.125, laminar); a wrong wall or pressure term gives
+    // 8.6 % (h = 1.6 dx), 8.0 % (cfl 0.125, artificial viscosity); a wrong wall or pressure term gives
     // tens of percent. The seed thesis's formulation is the exception, measured 16.9 %: the
     // study exists to show that, so it is bounded on its own, at 25 %.
     for r in rows(&v, "dam-break") {

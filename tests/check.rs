@@ -534,7 +534,7 @@ fn perturbed_scenes_fail_and_name_the_curve() {
 
     let (log, o) = perturbed_cpu_log(
         "dam_break",
-        &[("artificial_viscosity = 0.02", "artificial_viscosity = 0.1")],
+        &[("dissipation = \"riemann\"", "artificial_viscosity = 0.1")],
         &[],
         "dam_av.mcap",
     );

@@ -148,7 +148,7 @@ fn backend_auto_picks_by_adapter_and_says_so() {
 #[test]
 fn divergence_stops_cleanly() {
     let dir = tempfile::tempdir().unwrap();
-    let text = scene_text("dam_break.toml", &[("artificial_viscosity = 0.02", "artificial_viscosity = 0.02\nmax_speed = 0.2")]);
+    let text = scene_text("dam_break.toml", &[("dissipation = \"riemann\"", "dissipation = \"riemann\"\nmax_speed = 0.2")]);
     std::fs::write(dir.path().join("fast.toml"), text).unwrap();
     let o = powder(dir.path(), &["simulate", "fast.toml", "-o", "fast.mcap", "--particles", "3000", "--quiet"]);
     let err = stderr(&o);

@@ -245,11 +245,15 @@ fn contradictory_dissipation_and_pressure_keys_are_refused() {
         assert!(err.contains(want), "expected `{want}` in: {err}");
         assert_eq!(err.lines().count(), 1, "one line: {err}");
     }
-    // Both keys are optional: the bundled examples, which give neither, keep the adami force
-    // and their artificial viscosity.
-    let ex = powder::scene::parse(&scene_text("dam_break_2d.toml", &[]), "dam_break_2d").unwrap();
+    // Both keys are optional: a scene that gives neither (the seed's figure 5.1, with its
+    // alpha = 0.02) keeps the adami force and its artificial viscosity; the dam break gives
+    // the Riemann dissipation.
+    let ex = powder::scene::parse(&scene_text("thesis_fig501.toml", &[]), "thesis_fig501").unwrap();
     assert_eq!(ex.numerics.pressure_force, powder::scene::PressureForce::Adami);
     assert_eq!(ex.numerics.dissipation, None);
+    assert!(ex.numerics.artificial_viscosity > 0.0);
+    let dam = powder::scene::parse(&scene_text("dam_break_2d.toml", &[]), "dam_break_2d").unwrap();
+    assert_eq!(dam.numerics.dissipation, Some(powder::scene::Dissipation::Riemann));
 }
 
 /// Summation walls never pull: their outermost layer, short of neighbours, has less than

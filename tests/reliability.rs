@@ -240,7 +240,7 @@ fn memory_estimates_match_the_solvers() {
 #[test]
 fn far_too_soft_or_far_too_coarse_in_time_stops_with_step_particle_and_cause() {
     let dir = tempfile::tempdir().unwrap();
-    let soft = scene_text("dam_break.toml", &[("sound_speed_factor = 10.0", "sound_speed_factor = 1.0"), ("artificial_viscosity = 0.02", "artificial_viscosity = 0.0")]);
+    let soft = scene_text("dam_break.toml", &[("sound_speed_factor = 10.0", "sound_speed_factor = 1.0"), ("dissipation = \"riemann\"", "dissipation = \"none\"")]);
     std::fs::write(dir.path().join("soft.toml"), soft).unwrap();
     // The seed's algorithm with a fixed step of 10 ms, about a hundred times its CFL step.
     let coarse = scene_text("thesis_fig501.toml", &[("[numerics]", "[numerics]\nformulation = \"thesis\"\ntime_step = 0.01")]);

@@ -152,8 +152,8 @@ fn shifting_leaves_a_fluid_at_rest_alone() {
     assert!((a.kinetic_energy - b.kinetic_energy).abs() < 1e-4 * mgh, "shifting stirred the tank: {} vs {} J", a.kinetic_energy, b.kinetic_energy);
 }
 
-/// Shifting at a free surface: the 2-D dam break (a/20, the bundled scene's artificial
-/// viscosity) with and without shifting. The front's travel stays within 8 % of the
+/// Shifting at a free surface: the 2-D dam break (a/20, with the artificial viscosity
+/// alpha = 0.02 the bundled scene had before its Riemann dissipation) with and without shifting. The front's travel stays within 8 % of the
 /// unshifted run's (measured: 5.8 % at most, mid-collapse; 0.5 % at T = 3.7) and the mass is
 /// exact, so the surface rules keep particles from being shifted into the void (before
 /// they were tuned to the kernel's completeness at a real surface, the top row was shifted
@@ -168,7 +168,7 @@ fn shifting_keeps_a_dam_break_front_and_its_mass() {
             "dam_break_2d.toml",
             &[
                 ("spacing = 0.00142875  # a / 40", "spacing = 0.0028575"),
-                ("artificial_viscosity = 0.02", &format!("artificial_viscosity = 0.02\nshifting = \"{shifting}\"")),
+                ("dissipation = \"riemann\"", &format!("artificial_viscosity = 0.02\nshifting = \"{shifting}\"")),
             ],
         )
     };

@@ -163,6 +163,7 @@ fn cases(
 }
 
 fn dam_break(size: Size, backends: &[BackendKind]) -> Vec<Case> {
+    use crate::model::Dissipation;
     let base = parse(DAM_BREAK, "examples/dam_break.toml");
     let a = base.fluid[0].max[0] - base.fluid[0].min[0];
     let make = move |n: u32| {
@@ -176,7 +177,16 @@ fn dam_break(size: Size, backends: &[BackendKind]) -> Vec<Case> {
         ("cubic-spline", |s| s.numerics.kernel = KernelKind::CubicSpline, None),
         ("h-1.6dx", |s| s.numerics.smoothing_ratio = 1.6, None),
         ("cfl-0.125", |s| s.numerics.cfl = 0.125, None),
-        ("laminar", |s| s.numerics.artificial_viscosity = 0.0, None),
+        // The example's former dissipation: Monaghan's artificial viscosity, alpha 0.02,
+        // where the base has the Riemann dissipation.
+        (
+            "artificial-viscosity",
+            |s| {
+                s.numerics.dissipation = Some(Dissipation::ArtificialViscosity);
+                s.numerics.artificial_viscosity = 0.02;
+            },
+            None,
+        ),
         ("thesis", |s| s.numerics.formulation = Formulation::Thesis, Some(BackendKind::Cpu)),
         // The sound speed's trade: half and twice the default c0 = 10 sqrt(2 g H), so
         // (U/c0)^2, the density variation it aims at, is 4 % and 0.25 % against 1 %.
