@@ -17,7 +17,15 @@ B = rho0 c0^2 / 7, exponent 7) and the same fixed step as powder's CFL gives, so
 the same number of steps; DFSPH with its own CFL step (its point: far fewer, costlier steps).
 Viscosity: SPlisHSPlasH's standard (XSPH-type) viscosity 0.01, its default.
 
-    LD_PRELOAD=/lib/x86_64-linux-gnu/libGLdispatch.so.0 python3 scripts/peers_splishsplash.py [--n 14] [--layers 8] [--T 2]
+With --closed-box it runs the closed 3-D box of issue 20 instead (a = 0.5 m column
+a x 2a x a against the back wall of a closed 4a x 2.4a x a tank, spacing 0.02 m, to
+T = 2.5), each code with its own recommended settings: powder with the numerics of its
+bundled dam break (c0 = 10 sqrt(2 g H), CFL 0.25, the Riemann dissipation, free-slip
+walls), SPlisHSPlasH as its own dam-break scenes set it up (see splishsplash_box_scene).
+Nothing is matched: the table is the time each code takes to the same answer, and the
+front error says whether it is the same answer.
+
+    LD_PRELOAD=/lib/x86_64-linux-gnu/libGLdispatch.so.0 python3 scripts/peers_splishsplash.py [--n 14] [--layers 8] [--T 2] [--closed-box]
 
 (the preload works around the wheel's bundled libGLdispatch clashing with Mesa's libGLX,
 which crashes the import; scripts/peers_splishsplash.sh sets it.) Prints a markdown table.
@@ -72,10 +80,11 @@ def fronts(xs, half):
     return xs[-1] + half, xs[min(len(xs) - 1, int((1 - JET_SHARE) * len(xs)))] + half
 
 
-def front_error(samples):
-    """samples: (t [s], front x [m]) -> max relative error vs Martin & Moyce."""
-    scale = math.sqrt(2 * G / A)
-    pts = sorted((t * scale, x / A) for t, x in samples)
+def front_error(samples, a=A):
+    """samples: (t [s], front x [m]) -> max relative error vs Martin & Moyce, for a column
+    of width a (Froude scaling: Z = x/a against T = t sqrt(2 g / a) at any size)."""
+    scale = math.sqrt(2 * G / a)
+    pts = sorted((t * scale, x / a) for t, x in samples)
     worst = 0.0
     for t_exp, z_exp in experiment():
         t = t_exp - SHIFT
@@ -88,13 +97,55 @@ def front_error(samples):
     return worst
 
 
-def powder_run(backend, n, layers, until, work):
+def slab_text(n, layers):
+    """examples/dam_break.toml as a slab `layers` spacings deep at a/n."""
     dx = A / n
     text = (REPO / "examples" / "dam_break.toml").read_text()
     text = text.replace("spacing = 0.0028575", f"spacing = {dx!r}")
     depth = layers * dx
     text = text.replace("max = [0.28575, 0.142875, 0.02]", f"max = [0.28575, 0.142875, {depth!r}]")
     text = text.replace("max = [0.05715, 0.1143, 0.02]", f"max = [0.05715, 0.1143, {depth!r}]")
+    return text
+
+
+# The closed 3-D box of issue 20: a column a x 2a x a against the back wall of a closed
+# 4a x 2.4a x a tank, a = 0.5 m, spacing 0.02 m (25 particles across a), to t = 0.4 s
+# (T = 2.5).
+BOX_A = 0.5
+BOX_DX = 0.02
+
+
+def closed_box_text(dx):
+    """The closed box with powder's recommended numerics: those of examples/dam_break.toml
+    (Wendland C2, h = 1.3 dx, CFL 0.25, c0 = 10 sqrt(2 g H), the Riemann dissipation),
+    free-slip walls."""
+    a = BOX_A
+    return f"""name = "closed_box"
+[domain]
+min = [0.0, 0.0, 0.0]
+max = [{4 * a!r}, {2.4 * a!r}, {a!r}]
+[gravity]
+vector = [0.0, -9.81, 0.0]
+[material]
+density = 1000.0
+viscosity = 1.0e-6
+[[fluid]]
+min = [0.0, 0.0, 0.0]
+max = [{a!r}, {2 * a!r}, {a!r}]
+[walls]
+slip = "free-slip"
+[resolution]
+spacing = {dx!r}
+[numerics]
+dissipation = "riemann"
+[output]
+end_time = 1.0
+frame_every = 1.0
+diagnostics_every = 0.01
+"""
+
+
+def powder_run(backend, text, dx, until, work, a=A):
     scene = work / "dam.toml"
     scene.write_text(text)
     log = work / f"powder-{backend}.mcap"
@@ -117,7 +168,7 @@ def powder_run(backend, n, layers, until, work):
         largest.append((k * every, hi))
         bulk.append((k * every, q))
     return {"code": f"powder {backend}", "fluid": fluid, "steps": steps, "wall": wall,
-            "error": front_error(largest), "error_bulk": front_error(bulk)}
+            "error": front_error(largest, a), "error_bulk": front_error(bulk, a)}
 
 
 def splishsplash_scene(method, n, layers, until, dt):
@@ -165,13 +216,61 @@ def splishsplash_scene(method, n, layers, until, dt):
     }
 
 
-def splishsplash_run(method, n, layers, until, dt, work):
+def splishsplash_box_scene(method, until):
+    """The closed box with SPlisHSPlasH's own recommended settings, as its bundled
+    dam-break scenes use them: WCSPH with its default stiffness 50 000 and exponent 7,
+    DFSPH with its default tolerances (density 0.01 %, divergence 0.1 %) on its adaptive
+    CFL step (factor 0.4, at most 5 ms), WCSPH on the acoustic step at the same factor,
+    Akinci et al. 2012 boundary particles,
+    its standard viscosity 0.01, the fluid block GAP radii off the walls."""
+    r = BOX_DX / 2
+    a = BOX_A
+    config = {
+        "particleRadius": r,
+        "numberOfStepsPerRenderUpdate": 1,
+        "simulationMethod": method,
+        "gravitation": [0, -G, 0],
+        "stopAt": until,
+        "boundaryHandlingMethod": 0,
+        "cflMethod": 1, "cflFactor": 0.4, "cflMaxTimeStepSize": 0.005, "timeStepSize": 0.0001,
+        "enableVTKExport": False,
+        "enablePartioExport": False,
+    }
+    if method == 0:
+        # Its adaptive CFL step follows the flow's speed only, which a weakly compressible
+        # solver cannot: WCSPH takes the acoustic step at the same factor, 0.4 (2 r) / c,
+        # c = sqrt(stiffness exponent / rho0) = 18.7 m/s.
+        stiffness, exponent = 50000.0, 7
+        c = math.sqrt(stiffness * exponent / 1000.0)
+        config.update({"cflMethod": 0, "timeStepSize": 0.4 * 2 * r / c})
+        config["WCSPH"] = {"stiffness": stiffness, "exponent": exponent}
+    L, H, D = 4 * a, 2.4 * a, a
+    return {
+        "Configuration": config,
+        "Materials": [{"id": "Fluid", "density0": 1000, "viscosityMethod": 1,
+                       "Standard viscosity": {"viscosity": 0.01}}],
+        "RigidBodies": [{
+            "geometryFile": str(Path(sys.executable).parent / "data" / "models" / "UnitBox.obj"),
+            "translation": [L / 2, H / 2, D / 2], "rotationAxis": [1, 0, 0], "rotationAngle": 0,
+            "scale": [L, H, D], "color": [0.1, 0.4, 0.6, 1.0], "isDynamic": False, "isWall": True,
+            "mapInvert": True, "mapThickness": 0.0,
+            "mapResolution": [round(L / BOX_DX), round(H / BOX_DX), round(D / BOX_DX)],
+        }],
+        # The column a x 2a x a, less GAP radii on the three walled sides it touches.
+        "FluidBlocks": [{"denseMode": 0, "start": [-r, -r, -r], "end": [a + r - GAP * r, 2 * a + r - GAP * r, a + r - 2 * GAP * r],
+                         "translation": [GAP * r, GAP * r, GAP * r], "scale": [1, 1, 1]}],
+    }
+
+
+def splishsplash_run(method, n, layers, until, dt, work, box=False):
     import pysplishsplash as sph  # noqa: E402 (needs the LD_PRELOAD above)
 
     name = {0: "WCSPH", 4: "DFSPH"}[method]
-    r = A / n / 2
+    r = BOX_DX / 2 if box else A / n / 2
+    a = BOX_A if box else A
     scene = work / f"sph-{name}.json"
-    scene.write_text(json.dumps(splishsplash_scene(method, n, layers, until, dt), indent=1))
+    config = splishsplash_box_scene(method, until) if box else splishsplash_scene(method, n, layers, until, dt)
+    scene.write_text(json.dumps(config, indent=1))
     base = sph.Exec.SimulatorBase()
     base.init(sceneFile=str(scene), programName="powder peers", useCache=False, outputDir=str(work / name),
               initialPause=False, useGui=False, stopAt=until)
@@ -201,43 +300,65 @@ def splishsplash_run(method, n, layers, until, dt, work):
     base.setTimeStepCB(after_step)
     base.initSimulation()
     count = sph.Simulation.getCurrent().getFluidModel(0).numActiveParticles()
+    fluid0 = sph.Simulation.getCurrent().getFluidModel(0)
+    start = fronts([fluid0.getPosition(i)[0] - GAP * r for i in range(count)], r)
     base.runSimulation()
+    if box:
+        # The closed box's column is GAP radii narrower than a where it meets the walls
+        # (SPlisHSPlasH's block keeps off every wall): measure its travel from its own
+        # start, so the front reads a + travel as powder's does.
+        state["samples"] = [(t, a + x - start[0]) for t, x in state["samples"]]
+        state["bulk"] = [(t, a + x - start[1]) for t, x in state["bulk"]]
     # Steps after the first one, and the time they took less the callback's own.
     steps = state["steps"] - 1
     solver_s = state["last"] - state["first"] - state["in_cb"]
     base.cleanup()
     return {"code": f"SPlisHSPlasH {name}", "fluid": count, "steps": steps, "wall": solver_s,
-            "error": front_error(state["samples"]), "error_bulk": front_error(state["bulk"])}
+            "error": front_error(state["samples"], a), "error_bulk": front_error(state["bulk"], a)}
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=14, help="particles across the column width a")
     ap.add_argument("--layers", type=int, default=8, help="slab depth in particle spacings")
-    ap.add_argument("--T", type=float, default=2.0, help="end time T = t sqrt(2g/a)")
+    ap.add_argument("--T", type=float, default=None, help="end time T = t sqrt(2g/a) (default 2, closed box 2.5)")
     ap.add_argument("--gpu", action="store_true", help="also run powder's GPU path")
+    ap.add_argument("--closed-box", action="store_true",
+                    help="the closed 3-D box (a = 0.5 m, spacing 0.02 m, to T = --T, default 2.5), "
+                         "each code with its own recommended settings")
     args = ap.parse_args()
-    until = args.T / math.sqrt(2 * G / A)
+    box = args.closed_box
+    a = BOX_A if box else A
+    big_t = args.T if args.T is not None else (2.5 if box else 2.0)
+    until = big_t / math.sqrt(2 * G / a)
     with tempfile.TemporaryDirectory() as d:
         work = Path(d)
-        rows = [powder_run("cpu", args.n, args.layers, until, work)]
+        if box:
+            text, dx = closed_box_text(BOX_DX), BOX_DX
+        else:
+            text, dx = slab_text(args.n, args.layers), A / args.n
+        rows = [powder_run("cpu", text, dx, until, work, a)]
         if args.gpu:
-            rows.append(powder_run("gpu", args.n, args.layers, until, work))
-        # powder's mean step: SPlisHSPlasH's WCSPH takes the same one.
+            rows.append(powder_run("gpu", text, dx, until, work, a))
+        # powder's mean step: in the slab, SPlisHSPlasH's WCSPH takes the same one.
         dt = until / rows[0]["steps"]
-        rows.append(splishsplash_run(0, args.n, args.layers, until, dt, work))
-        rows.append(splishsplash_run(4, args.n, args.layers, until, dt, work))
+        rows.append(splishsplash_run(0, args.n, args.layers, until, dt, work, box))
+        rows.append(splishsplash_run(4, args.n, args.layers, until, dt, work, box))
     cpu = rows[0]
-    print(f"dam break, a/{args.n}, slab {args.layers} layers, T = {args.T} (t = {until:.4f} s); "
-          f"machine: {os.cpu_count()} logical CPUs")
+    if box:
+        print(f"closed-box dam break, a = {a} m, spacing {BOX_DX} m, each code's own settings, "
+              f"T = {big_t} (t = {until:.4f} s); machine: {os.cpu_count()} logical CPUs")
+    else:
+        print(f"dam break, a/{args.n}, slab {args.layers} layers, T = {big_t} (t = {until:.4f} s); "
+              f"machine: {os.cpu_count()} logical CPUs")
     print()
-    print(f"| code | fluid particles | steps | solver wall s | particle-steps/s | vs powder cpu | "
+    print(f"| code | fluid particles | steps | solver wall s | wall s per simulated s | particle-steps/s | vs powder cpu | "
           f"front error (largest x) | front error ({100 * (1 - JET_SHARE):g} % of particles behind) |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         rate = r["fluid"] * r["steps"] / r["wall"]
         base_rate = cpu["fluid"] * cpu["steps"] / cpu["wall"]
-        print(f"| {r['code']} | {r['fluid']} | {r['steps']} | {r['wall']:.2f} | {rate:.3e} | "
+        print(f"| {r['code']} | {r['fluid']} | {r['steps']} | {r['wall']:.2f} | {r['wall'] / until:.1f} | {rate:.3e} | "
               f"{rate / base_rate:.2f}x | {100 * r['error']:.1f} % | {100 * r['error_bulk']:.1f} % |")
 
 

@@ -188,7 +188,7 @@ fn killed_members_are_found_out_and_only_they_run_again() {
     let d = tempfile::tempdir().unwrap();
     write(d.path(), "base.toml", &base());
     write(d.path(), "four.toml", "base = \"base.toml\"\nbackend = \"cpu\"\noutputs = [\"render\"]\n[vary]\n\"fluid[0].max\" = [[0.04, 0.06], [0.045, 0.06], [0.05, 0.06], [0.055, 0.06]]\n");
-    let mut sweep = Command::new(env!("CARGO_BIN_EXE_powder"))
+    let sweep = Command::new(env!("CARGO_BIN_EXE_powder"))
         .args(["sweep", "four.toml", "-o", "study", "--local", "4", "--quiet"])
         .current_dir(d.path())
         .stdout(std::process::Stdio::piped())
