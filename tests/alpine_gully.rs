@@ -2,7 +2,7 @@
 //! size on the CPU reference and turned into hazard maps: the avalanche from the cirque
 //! must stop in the valley, keep its mass, stay above the terrain, and give peak maps on
 //! the DEM's grid with a runout along the gully.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::scene::{self, resolve::Overrides, terrain::Dem};

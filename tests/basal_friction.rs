@@ -1,6 +1,6 @@
 //! Coulomb friction of the bed (`walls.friction`, src/solver/cpu/basal_friction.rs):
 //! against the exact motion of a layer on a rough incline, on both backends.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::record::ParticleFrame;

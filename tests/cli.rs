@@ -1,6 +1,6 @@
 //! The command line as users meet it: exit codes, one-line errors, reproducible logs, the
 //! divergence guard. Runs the real binary.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::record::LogReader;

@@ -12,7 +12,7 @@
 //! with the same operations as `integrate::kick_drift` and `kick`: the replayed state is the
 //! solver's to the bit, which is checked against every frame taken. The GPU's are read from
 //! the f32 frames of its log.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::model::Params;

@@ -7,7 +7,7 @@
 //! the wall rows short); the GPU path follows the CPU reference; the combinations it cannot
 //! serve are refused with one line. The Taylor-Green vortex, whose largest speed it takes
 //! within the 2 %, is examples/taylor_green.toml, run whole in tests/taylor_green.rs.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::record::Diagnostics;

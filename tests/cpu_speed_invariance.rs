@@ -1,11 +1,11 @@
 //! The CPU reference gives the same bits whatever the number of threads: its neighbour
 //! lists are built in chunks of a fixed size and every sum runs in a fixed order.
 //!
-//! `cargo test --release --test cpu_speed_invariance -- --ignored --nocapture` also times
+//! `cargo test --release cpu_speed_invariance:: -- --ignored --nocapture` also times
 //! steps of the dam break (`step_rate`) and prints state digests (`digests_to_compare`),
 //! which two builds of the solver must print alike if they give the same bits.
 
-mod common;
+use crate::common;
 
 use powder::scene::{Resolved, resolve::Overrides};
 use powder::solver::{Backend, cpu::CpuSolver};

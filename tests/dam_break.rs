@@ -17,7 +17,7 @@
 //! slow). The 3-D slab's flat 7-8 % was that same gap,
 //! not a resolution error: what is left is the model against the experiment (the gate, the
 //! shift, an inviscid front), which more particles cannot close.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::bench::reference::{GATE_SHIFT, interp, martin_moyce};

@@ -4,7 +4,7 @@
 //! at the same in-plane spacing, the two must tell the same story per metre of depth. They
 //! are not the same discretisation (the slab's kernel is the 3-D one summed over its
 //! layers, not the 2-D one), so they agree to the discretisation's error, not to rounding.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::model::{KernelKind, kernel::Kernel};

@@ -6,7 +6,7 @@
 //! analytic solutions: plane Poiseuille start-up (Morris, Fox & Zhu 1997, the viscous
 //! Laplacian and no-slip walls) and Fick diffusion of a phi step (the erf solution, the
 //! mixture's first-derivative Laplacian). The walls are the resolved ones, unperturbed.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::model::kernel::Kernel;
@@ -322,7 +322,7 @@ fn fick_error(amp: f64, bug: Bug) -> (f64, f64, f64, f64) {
 }
 
 /// Measurement of every start and emulated bug (prints only; the asserting tests below
-/// carry the numbers). `cargo test --release --test disordered -- --ignored --nocapture`.
+/// carry the numbers). `cargo test --release disordered:: -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn measure_bugs() {

@@ -10,7 +10,7 @@
 //!
 //! All cases are 2-D and small (hundreds of particles), on the CPU reference except the
 //! GPU comparison at the end.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::record::Diagnostics;

@@ -1,7 +1,7 @@
 //! The GPU shaders (f32) against the CPU reference (f64) on a small dam break, as a 3-D
 //! slab and in 2-D: the same discretisation must give the same state after tens of steps,
 //! up to f32 rounding.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::scene::resolve::Overrides;

@@ -30,7 +30,7 @@
 //! All runs: 2-D, free-slip, the conservative pressure force with the Riemann dissipation
 //! and no artificial viscosity, the mixture's mixing terms off (an immiscible pair), h/dx
 //! = 1.6, unless named; CPU reference unless named.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::record::Diagnostics;

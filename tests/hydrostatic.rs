@@ -7,7 +7,7 @@
 //! Both carry the density (`numerics.density = "continuity"`) and have no artificial
 //! viscosity (measured: floor -0.21 %, layers within 1.2 %; with the summed density and
 //! alpha = 0.1, which they had before, -0.56 % and 1.1 %).
-mod common;
+use crate::common;
 
 use common::*;
 use powder::scene::resolve::Overrides;

@@ -1,7 +1,7 @@
 //! The snow/air mixture model (seed section 3.2, Dutykh et al. 2011): Fick mixing against
 //! the analytic erf solution, each Dutykh momentum term against an analytic field on both
 //! backends, and stability over the extremes of the density ratio and phi.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::scene::resolve::Overrides;

@@ -13,7 +13,7 @@
 //! The reference: every pair (i, j) over all fluid and wall particles and over the periodic
 //! images -2..2 on each periodic axis, kept when r^2 < (2h)^2, with the Wendland C2 kernel
 //! written out here (normalisation included), not `powder::model::Kernel`.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::model::Params;

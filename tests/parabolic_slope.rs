@@ -1,7 +1,7 @@
 //! A block released on AvaFrame's idealised parabolic slope (examples/parabolic_slope.toml,
 //! issue 8): it must stop, within the distance its bed friction allows, keep its mass, and
 //! never pass through the terrain.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::record::ParticleFrame;

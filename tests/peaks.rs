@@ -1,6 +1,6 @@
 //! `powder peaks` (issue 8): peak maps on a terrain's grid against a flow whose peaks are
 //! known exactly, and the runout along a path.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::scene::terrain::Dem;

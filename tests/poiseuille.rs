@@ -3,7 +3,7 @@
 //! 1997, eq. 22), in 2-D as Morris et al. ran it: examples/poiseuille_2d.toml, 40 particles
 //! across the channel in 320 particles (the 3-D slab of examples/poiseuille.toml had 20
 //! across in 1280; it still runs in `powder check`'s goldens).
-mod common;
+use crate::common;
 
 use common::*;
 use powder::scene::resolve::Overrides;

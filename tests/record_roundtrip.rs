@@ -700,8 +700,8 @@ fn inspect_binary_json_when_available() {
 }
 
 /// Writes a sample log for the Python reader test when POWDER_WRITE_SAMPLE_LOG names a
-/// path: `POWDER_WRITE_SAMPLE_LOG=/tmp/s.mcap cargo test --release --test record_roundtrip
-/// write_sample_log`. Without the variable it does nothing.
+/// path: `POWDER_WRITE_SAMPLE_LOG=/tmp/s.mcap cargo test --release
+/// record_roundtrip::write_sample_log`. Without the variable it does nothing.
 #[test]
 fn write_sample_log() {
     if let Some(p) = std::env::var_os("POWDER_WRITE_SAMPLE_LOG") {

@@ -1,7 +1,7 @@
 //! Release areas on a terrain (`[[release]]`, src/scene/release.rs): the volume they hold,
 //! GeoJSON in map coordinates, holes, refusals, and the bundled example terrains that
 //! scripts/make_terrain.py writes.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::scene::{self, Resolved, resolve::Overrides};

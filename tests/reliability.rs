@@ -2,7 +2,7 @@
 //! full disks, unwritable places, a file size limit hit mid-run, existing files, scenes
 //! larger than the adapter or the machine, no adapter at all, and runs that diverge because
 //! the time step is far too large or the fluid far too soft. Runs the real binary.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::record::LogReader;

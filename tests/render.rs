@@ -2,7 +2,6 @@
 //! right colours (one colour for a uniform field, colour bar ends at the colormap's ends),
 //! the cloud layer, GIF frame counts, and one-line errors with exit 2. Runs on the GPU
 //! adapter (Mesa lavapipe in CI, WGPU_BACKEND=vulkan).
-mod common;
 
 use powder::record::{LogWriter, ParticleFrame};
 use powder::render::camera::Bounds;

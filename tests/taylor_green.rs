@@ -10,7 +10,7 @@
 //! lattice and their kernel sums lose their accuracy; from t ~ 0.05 s the pressure error
 //! grows exponentially and the vortex is gone by t = 2 L/U. All on the CPU reference except
 //! the GPU comparison.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::record::Diagnostics;

@@ -1,7 +1,7 @@
 //! Terrain from a DEM (issue 8): a plane given as an ESRI ASCII grid must hold a flow the
 //! way the same plane given as an analytic wall does, no particle may pass through it, and
 //! a scene cannot make powder read a grid outside its own directory.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::record::ParticleFrame;

@@ -1,7 +1,7 @@
 //! Terrain in 2-D scenes (issue 17): a height profile (CSV, or a grid sampled along a
 //! path), release intervals on it, `powder peaks` along it, and the refusals that keep
 //! profiles, polygons and intervals in the scenes they belong to. All on the CPU reference.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::record::ParticleFrame;

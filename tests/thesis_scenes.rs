@@ -3,7 +3,7 @@
 //! formulation a uniform mixture stays uniform and keeps its mass; in the seed's, the
 //! non-difference SPH forms of grad rho and lap rho act at the free surface, so phi drifts
 //! away from its uniform value and the mixture's mass changes.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::record::{LogReader, LogWriter};

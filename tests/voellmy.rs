@@ -9,7 +9,7 @@
 //! m^2/s the layer's own shear under its weight, g sin(theta) h^2 / (2 nu), is 2.5 % of u_T
 //! from top to bottom, and the bed layer (centres below dx, where the friction acts) is
 //! within a quarter of a per cent of the slip at the bed.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::record::ParticleFrame;

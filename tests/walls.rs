@@ -1,6 +1,6 @@
 //! Wall geometry beyond the box: an inclined floor (its own wall lattice) and tilted
 //! gravity (the thesis's tilted box).
-mod common;
+use crate::common;
 
 use common::*;
 use powder::scene::{Gravity, resolve::Overrides};

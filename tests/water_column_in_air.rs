@@ -12,7 +12,7 @@
 //!
 //! Both runs: a/20, free-slip walls, the conservative pressure force with the Riemann
 //! dissipation and no artificial viscosity, CPU reference unless named.
-mod common;
+use crate::common;
 
 use common::*;
 use powder::record::Diagnostics;
