@@ -35,7 +35,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var normal = vec3<f32>(0.0);
     var area = vec3<f32>(0.0);
     for (var o = first_neighbor_offset(); has_neighbor_offset(o); o = next_neighbor_offset(o)) {
-        let c = neighbor_cell(ci, o);
+        let c = neighbor_cells(ci, o);
         let walls = wall_range(c);
         for (var w = walls.x; w < walls.y; w++) {
             let d = separation(xi, wall_pos[w].xyz);

@@ -29,7 +29,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let rest_i = rest_density(phi);
     let weighted = P.per_phase != 0u && P.two_phase != 0u;
     for (var o = first_neighbor_offset(); has_neighbor_offset(o); o = next_neighbor_offset(o)) {
-        let c = neighbor_cell(ci, o);
+        let c = neighbor_cells(ci, o);
         let fluid = fluid_range(c);
         for (var j = fluid.x; j < fluid.y; j++) {
             let d = separation(xi, pos[j].xyz);

@@ -74,7 +74,7 @@ fn wall_normal(xi: vec3<f32>) -> vec3<f32> {
     let ci = cell_coord(xi);
     var n = vec3<f32>(0.0);
     for (var o = first_neighbor_offset(); has_neighbor_offset(o); o = next_neighbor_offset(o)) {
-        let walls = wall_range(neighbor_cell(ci, o));
+        let walls = wall_range(neighbor_cells(ci, o));
         for (var w = walls.x; w < walls.y; w++) {
             let d = separation(xi, wall_pos[w].xyz);
             let r2 = dot(d, d);
@@ -110,7 +110,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let completeness_i = particle_mass(vi.w) * di.w / rest_density(vi.w);
     var sums = shift_sums(completeness_i);
     for (var o = first_neighbor_offset(); has_neighbor_offset(o); o = next_neighbor_offset(o)) {
-        let c = neighbor_cell(ci, o);
+        let c = neighbor_cells(ci, o);
         let fluid = fluid_range(c);
         for (var j = fluid.x; j < fluid.y; j++) {
             let d = separation(xi, pos[j].xyz);

@@ -27,7 +27,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var sv = vec3<f32>(0.0);
     var sphi = 0.0;
     for (var o = first_neighbor_offset(); has_neighbor_offset(o); o = next_neighbor_offset(o)) {
-        let c = neighbor_cell(cw, o);
+        let c = neighbor_cells(cw, o);
         let fluid = fluid_range(c);
         for (var f = fluid.x; f < fluid.y; f++) {
             let d = separation(xw, pos[f].xyz);

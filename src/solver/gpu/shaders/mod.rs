@@ -22,7 +22,7 @@
 //! walk is instead a handful of functions in `shared/grid.wgsl`, `shared/fluid_cells.wgsl`
 //! and `shared/wall_cells.wgsl` that a pass composes with one flat loop over the neighbour
 //! cells (`first_neighbor_offset`, `has_neighbor_offset`, `next_neighbor_offset`,
-//! `neighbor_cell`, `fluid_range`, `wall_range`), keeping its pair term and its accumulators
+//! `neighbor_cells`, `fluid_range`, `wall_range`), keeping its pair term and its accumulators
 //! inline. The offset steps in the order of the triple loop it replaced (x fastest, then y,
 //! then z; fluid range before wall range within a cell), so every sum adds the same terms in
 //! the same order and the GPU logs stay byte-identical; it steps with compares, not an
