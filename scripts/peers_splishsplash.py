@@ -10,22 +10,28 @@ Timing: SPlisHSPlasH's steps only (its scene set-up and this script's front samp
 excluded); powder's is `simulate`'s own wall time for the run, which also holds its
 readback and log writing (about 1 % of it, see `powder bench`).
 
-Settings: powder as bundled (and its front, like SPlisHSPlasH's here, is the largest x of
-any fluid particle) (Wendland C2, h = 1.3 dx, CFL 0.25 on its sound speed
-c0 = 10 sqrt(2 g 2a), the Riemann dissipation; before 2026-12-21 alpha = 0.02). SPlisHSPlasH WCSPH with the same sound speed (stiffness
-B = rho0 c0^2 / 7, exponent 7) and the same fixed step as powder's CFL gives, so both take
-the same number of steps; DFSPH with its own CFL step (its point: far fewer, costlier steps).
-Viscosity: SPlisHSPlasH's standard (XSPH-type) viscosity 0.01, its default.
+Settings: each code with its own recommended settings; nothing is matched, so the table is
+the time each code takes to the same answer, and the front error says whether it is the
+same answer. powder runs the numerics of its bundled dam break (Wendland C2, h = 1.3 dx,
+CFL 0.25 on its sound speed c0 = 10 sqrt(2 g H), the Riemann dissipation, free-slip walls),
+SPlisHSPlasH as its own dam-break scenes set it up (own_settings: WCSPH with its default
+stiffness 50 000 on the acoustic step, DFSPH with its default tolerances on its adaptive
+CFL step; Akinci boundary particles; its standard viscosity 0.01). Each front is the
+largest x of any fluid particle, and the x that 99 % stay behind; a code whose 99 % front
+is more than SANE (20 %) off Martin & Moyce is reported as a broken set-up and the script
+exits 1. (Before 2026-12-21 the slab gave SPlisHSPlasH's WCSPH powder's sound speed and
+step, which hid how many fewer steps its softer fluid takes.)
 
 With --closed-box it runs the closed 3-D box of issue 20 instead (a = 0.5 m column
 a x 2a x a against the back wall of a closed 4a x 2.4a x a tank, spacing 0.02 m, to
-T = 2.5), each code with its own recommended settings: powder with the numerics of its
-bundled dam break (c0 = 10 sqrt(2 g H), CFL 0.25, the Riemann dissipation, free-slip
-walls), SPlisHSPlasH as its own dam-break scenes set it up (see splishsplash_box_scene).
-Nothing is matched: the table is the time each code takes to the same answer, and the
-front error says whether it is the same answer.
+T = 2.5); with several --n the slab at each resolution, in one run.
 
-    LD_PRELOAD=/lib/x86_64-linux-gnu/libGLdispatch.so.0 python3 scripts/peers_splishsplash.py [--n 14] [--layers 8] [--T 2] [--closed-box]
+In both modes the row "powder cpu dfsph" is the same scene with powder's divergence-free
+solve at its defaults (numerics.formulation = "dfsph" in place of the dissipation: CFL 0.4
+on the flow speed, density error 0.01 %, divergence error 0.1 % per step), on the CPU
+reference, the only backend it has so far.
+
+    LD_PRELOAD=/lib/x86_64-linux-gnu/libGLdispatch.so.0 python3 scripts/peers_splishsplash.py [--n 14 [20 ...]] [--layers 8] [--T 2] [--closed-box]
 
 (the preload works around the wheel's bundled libGLdispatch clashing with Mesa's libGLX,
 which crashes the import; scripts/peers_splishsplash.sh sets it.) Prints a markdown table.
@@ -145,7 +151,15 @@ diagnostics_every = 0.01
 """
 
 
-def powder_run(backend, text, dx, until, work, a=A):
+def dfsph_text(text):
+    """The same scene with powder's divergence-free solve at its defaults (CPU reference
+    only so far): the dissipation, which scales with a sound speed, goes."""
+    text = re.sub(r'(?m)^dissipation = "riemann"$', 'formulation = "dfsph"', text)
+    assert 'formulation = "dfsph"' in text, "the scene has no dissipation line to replace"
+    return text
+
+
+def powder_run(backend, text, dx, until, work, a=A, label=None):
     scene = work / "dam.toml"
     scene.write_text(text)
     log = work / f"powder-{backend}.mcap"
@@ -167,15 +181,36 @@ def powder_run(backend, text, dx, until, work, a=A):
         hi, q = fronts([float(l.split(",")[col]) for l in lines[1:]], 0.5 * dx)
         largest.append((k * every, hi))
         bulk.append((k * every, q))
-    return {"code": f"powder {backend}", "fluid": fluid, "steps": steps, "wall": wall,
+    return {"code": label or f"powder {backend}", "fluid": fluid, "steps": steps, "wall": wall,
             "error": front_error(largest, a), "error_bulk": front_error(bulk, a)}
 
 
-def splishsplash_scene(method, n, layers, until, dt):
+# A peer's front further than this from Martin & Moyce (worst over their points, the 99 %
+# front) is a broken set-up, not a slower code: the experiment's scatter is about 5 % and
+# the gap every code here shows at these resolutions 7-10 %.
+SANE = 0.20
+
+
+def own_settings(config, method, r):
+    """SPlisHSPlasH's own recommended settings, as its bundled dam-break scenes use them:
+    DFSPH with its default tolerances (density 0.01 %, divergence 0.1 %) on its adaptive
+    CFL step (factor 0.4, at most 5 ms); WCSPH with its default stiffness 50 000 and
+    exponent 7 on the acoustic step at the same factor (its adaptive step follows the flow's
+    speed only, which a weakly compressible solver cannot): 0.4 (2 r) / c,
+    c = sqrt(stiffness exponent / rho0) = 18.7 m/s."""
+    config.update({"cflMethod": 1, "cflFactor": 0.4, "cflMaxTimeStepSize": 0.005, "timeStepSize": 0.0001})
+    if method == 0:
+        stiffness, exponent = 50000.0, 7
+        c = math.sqrt(stiffness * exponent / 1000.0)
+        config.update({"cflMethod": 0, "timeStepSize": 0.4 * 2 * r / c})
+        config["WCSPH"] = {"stiffness": stiffness, "exponent": exponent}
+    return config
+
+
+def splishsplash_scene(method, n, layers, until):
     dx = A / n
     r = dx / 2
     depth = layers * dx
-    c0 = 10 * math.sqrt(2 * G * 2 * A)
     config = {
         "particleRadius": r,
         "numberOfStepsPerRenderUpdate": 1,
@@ -189,11 +224,7 @@ def splishsplash_scene(method, n, layers, until, dt):
         "enableVTKExport": False,
         "enablePartioExport": False,
     }
-    if method == 0:  # WCSPH: powder's sound speed and step
-        config.update({"cflMethod": 0, "timeStepSize": dt,
-                       "WCSPH": {"stiffness": 1000.0 * c0 * c0 / 7.0, "exponent": 7}})
-    else:  # DFSPH: its own CFL step
-        config.update({"cflMethod": 1, "cflFactor": 1, "cflMaxTimeStepSize": 0.001, "timeStepSize": 0.0001})
+    own_settings(config, method, r)
     # The tank 5a x 2.5a x depth; UnitBox is centred on the origin, mapInvert keeps the fluid inside.
     # The slab is 2 GAP r deeper than powder's, so the lattice keeps GAP r from its faces too.
     L, H, D = 5 * A, 2.5 * A, depth + 2 * GAP * r
@@ -217,33 +248,21 @@ def splishsplash_scene(method, n, layers, until, dt):
 
 
 def splishsplash_box_scene(method, until):
-    """The closed box with SPlisHSPlasH's own recommended settings, as its bundled
-    dam-break scenes use them: WCSPH with its default stiffness 50 000 and exponent 7,
-    DFSPH with its default tolerances (density 0.01 %, divergence 0.1 %) on its adaptive
-    CFL step (factor 0.4, at most 5 ms), WCSPH on the acoustic step at the same factor,
-    Akinci et al. 2012 boundary particles,
-    its standard viscosity 0.01, the fluid block GAP radii off the walls."""
+    """The closed box with SPlisHSPlasH's own recommended settings ([`own_settings`]),
+    Akinci et al. 2012 boundary particles, its standard viscosity 0.01, the fluid block GAP
+    radii off the walls."""
     r = BOX_DX / 2
     a = BOX_A
-    config = {
+    config = own_settings({
         "particleRadius": r,
         "numberOfStepsPerRenderUpdate": 1,
         "simulationMethod": method,
         "gravitation": [0, -G, 0],
         "stopAt": until,
         "boundaryHandlingMethod": 0,
-        "cflMethod": 1, "cflFactor": 0.4, "cflMaxTimeStepSize": 0.005, "timeStepSize": 0.0001,
         "enableVTKExport": False,
         "enablePartioExport": False,
-    }
-    if method == 0:
-        # Its adaptive CFL step follows the flow's speed only, which a weakly compressible
-        # solver cannot: WCSPH takes the acoustic step at the same factor, 0.4 (2 r) / c,
-        # c = sqrt(stiffness exponent / rho0) = 18.7 m/s.
-        stiffness, exponent = 50000.0, 7
-        c = math.sqrt(stiffness * exponent / 1000.0)
-        config.update({"cflMethod": 0, "timeStepSize": 0.4 * 2 * r / c})
-        config["WCSPH"] = {"stiffness": stiffness, "exponent": exponent}
+    }, method, r)
     L, H, D = 4 * a, 2.4 * a, a
     return {
         "Configuration": config,
@@ -262,14 +281,14 @@ def splishsplash_box_scene(method, until):
     }
 
 
-def splishsplash_run(method, n, layers, until, dt, work, box=False):
+def splishsplash_run(method, n, layers, until, work, box=False):
     import pysplishsplash as sph  # noqa: E402 (needs the LD_PRELOAD above)
 
     name = {0: "WCSPH", 4: "DFSPH"}[method]
     r = BOX_DX / 2 if box else A / n / 2
     a = BOX_A if box else A
     scene = work / f"sph-{name}.json"
-    config = splishsplash_box_scene(method, until) if box else splishsplash_scene(method, n, layers, until, dt)
+    config = splishsplash_box_scene(method, until) if box else splishsplash_scene(method, n, layers, until)
     scene.write_text(json.dumps(config, indent=1))
     base = sph.Exec.SimulatorBase()
     base.init(sceneFile=str(scene), programName="powder peers", useCache=False, outputDir=str(work / name),
@@ -319,39 +338,49 @@ def splishsplash_run(method, n, layers, until, dt, work, box=False):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--n", type=int, default=14, help="particles across the column width a")
+    ap.add_argument("--n", type=int, nargs="+", default=[14], help="particles across the column width a (several: a series)")
     ap.add_argument("--layers", type=int, default=8, help="slab depth in particle spacings")
     ap.add_argument("--T", type=float, default=None, help="end time T = t sqrt(2g/a) (default 2, closed box 2.5)")
     ap.add_argument("--gpu", action="store_true", help="also run powder's GPU path")
     ap.add_argument("--closed-box", action="store_true",
-                    help="the closed 3-D box (a = 0.5 m, spacing 0.02 m, to T = --T, default 2.5), "
-                         "each code with its own recommended settings")
+                    help="the closed 3-D box (a = 0.5 m, spacing 0.02 m, to T = --T, default 2.5)")
     args = ap.parse_args()
     box = args.closed_box
     a = BOX_A if box else A
     big_t = args.T if args.T is not None else (2.5 if box else 2.0)
     until = big_t / math.sqrt(2 * G / a)
-    with tempfile.TemporaryDirectory() as d:
-        work = Path(d)
+    broken = []
+    for n in ([None] if box else args.n):
+        with tempfile.TemporaryDirectory() as d:
+            work = Path(d)
+            if box:
+                text, dx = closed_box_text(BOX_DX), BOX_DX
+            else:
+                text, dx = slab_text(n, args.layers), A / n
+            rows = [powder_run("cpu", text, dx, until, work, a)]
+            if args.gpu:
+                rows.append(powder_run("gpu", text, dx, until, work, a))
+            rows.append(powder_run("cpu", dfsph_text(text), dx, until, work, a, "powder cpu dfsph"))
+            rows.append(splishsplash_run(0, n, args.layers, until, work, box))
+            rows.append(splishsplash_run(4, n, args.layers, until, work, box))
         if box:
-            text, dx = closed_box_text(BOX_DX), BOX_DX
+            print(f"closed-box dam break, a = {a} m, spacing {BOX_DX} m, each code's own settings, "
+                  f"T = {big_t} (t = {until:.4f} s); machine: {os.cpu_count()} logical CPUs")
         else:
-            text, dx = slab_text(args.n, args.layers), A / args.n
-        rows = [powder_run("cpu", text, dx, until, work, a)]
-        if args.gpu:
-            rows.append(powder_run("gpu", text, dx, until, work, a))
-        # powder's mean step: in the slab, SPlisHSPlasH's WCSPH takes the same one.
-        dt = until / rows[0]["steps"]
-        rows.append(splishsplash_run(0, args.n, args.layers, until, dt, work, box))
-        rows.append(splishsplash_run(4, args.n, args.layers, until, dt, work, box))
+            print(f"dam break, a/{n}, slab {args.layers} layers, each code's own settings, T = {big_t} "
+                  f"(t = {until:.4f} s); machine: {os.cpu_count()} logical CPUs")
+        print()
+        table(rows, until)
+        print()
+        broken += [f"{r['code']}{'' if box else f' at a/{n}'} ({100 * r['error_bulk']:.0f} %)" for r in rows if not r["error_bulk"] <= SANE]
+    if broken:
+        print(f"NOT SANE (front more than {100 * SANE:g} % off Martin & Moyce, a broken set-up): " + ", ".join(broken))
+        sys.exit(1)
+    print(f"every front within {100 * SANE:g} % of Martin & Moyce")
+
+
+def table(rows, until):
     cpu = rows[0]
-    if box:
-        print(f"closed-box dam break, a = {a} m, spacing {BOX_DX} m, each code's own settings, "
-              f"T = {big_t} (t = {until:.4f} s); machine: {os.cpu_count()} logical CPUs")
-    else:
-        print(f"dam break, a/{args.n}, slab {args.layers} layers, T = {big_t} (t = {until:.4f} s); "
-              f"machine: {os.cpu_count()} logical CPUs")
-    print()
     print(f"| code | fluid particles | steps | solver wall s | wall s per simulated s | particle-steps/s | vs powder cpu | "
           f"front error (largest x) | front error ({100 * (1 - JET_SHARE):g} % of particles behind) |")
     print("|---|---|---|---|---|---|---|---|---|")

@@ -26,10 +26,10 @@ fn rows<'a>(v: &'a serde_json::Value, study: &str) -> Vec<&'a serde_json::Value>
 fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
     let dir = tempfile::tempdir().unwrap();
     let v = bench(dir.path(), &["validation", "--backend", "cpu"]);
-    // dam-break: 2 resolutions + 7 variants (thesis is CPU only); dimensions: 2-D and
+    // dam-break: 2 resolutions + 8 variants (thesis and dfsph are CPU only); dimensions: 2-D and
     // slab at one resolution; hydrostatic 2 + 2; diffusion 2 + 1; gravity-current 2 + 3;
     // taylor-green 2 + 4.
-    assert_eq!(rows(&v, "dam-break").len(), 9);
+    assert_eq!(rows(&v, "dam-break").len(), 10);
     assert_eq!(rows(&v, "dimensions").len(), 2);
     assert_eq!(rows(&v, "hydrostatic").len(), 4);
     assert_eq!(rows(&v, "diffusion").len(), 3);
@@ -47,7 +47,7 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
         }
     }
     let variants: Vec<&str> = rows(&v, "dam-break").iter().map(|r| r["variant"].as_str().unwrap()).collect();
-    for want in ["base", "cubic-spline", "h-1.6dx", "cfl-0.125", "artificial-viscosity", "thesis", "c0-5U", "c0-20U"] {
+    for want in ["base", "cubic-spline", "h-1.6dx", "cfl-0.125", "artificial-viscosity", "thesis", "dfsph", "c0-5U", "c0-20U"] {
         assert!(variants.contains(&want), "{want} missing from {variants:?}");
     }
     // The sound speed's trade at the middle resolution: half the default c0 takes fewer
@@ -77,7 +77,8 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
     assert!(order > 1.5, "diffusion error order {order:.2} (measured 2.31): {base:?}");
     // The dam break's front error (the slab, T <= 1.2, a/8 and a/10) stays within the
     // dam-break test's 10 % bound: measured 8.2 % and 8.0 % (base), 8.1 % (cubic spline),
-    // 8.6 % (h = 1.6 dx), 8.0 % (cfl 0.125, artificial viscosity); a wrong wall or pressure term gives
+    // 8.6 % (h = 1.6 dx), 8.0 % (cfl 0.125, artificial viscosity), 7.9 % (dfsph, in 32 steps
+    // where the base takes 556); a wrong wall or pressure term gives
     // tens of percent. The seed thesis's formulation is the exception, measured 16.9 %: the
     // study exists to show that, so it is bounded on its own, at 25 %.
     for r in rows(&v, "dam-break") {
@@ -117,7 +118,7 @@ fn validation_study_on_the_cpu_gives_every_row_with_finite_values() {
         }
     }
     let csv = std::fs::read_to_string(dir.path().join("out/bench.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 29);
+    assert_eq!(csv.lines().count(), 1 + 30);
 }
 
 #[test]

@@ -14,6 +14,7 @@ mod conservation;
 mod continuity;
 mod cpu_speed_invariance;
 mod dam_break;
+mod dfsph;
 mod dimensions;
 mod disordered;
 mod energy;

@@ -21,6 +21,7 @@ fn run(name: &str, formulation: Formulation, dir: &std::path::Path) -> LogReader
     let kind = match formulation {
         Formulation::Powder => BackendKind::Gpu,
         Formulation::Thesis => BackendKind::Cpu,
+        Formulation::Dfsph => unreachable!("the divergence-free solve refuses a mixture"),
     };
     let mut b = open(kind, &res);
     let path = dir.join(format!("{name}-{formulation:?}.mcap"));
@@ -59,6 +60,7 @@ fn thesis_scenes_run_in_both_formulations() {
                 Formulation::Thesis => {
                     assert!(hi - lo > 1e-3, "{name}: the thesis formulation kept phi uniform ([{lo}, {hi}])");
                 }
+                Formulation::Dfsph => unreachable!(),
             }
         }
     }

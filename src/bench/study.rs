@@ -188,6 +188,17 @@ fn dam_break(size: Size, backends: &[BackendKind]) -> Vec<Case> {
             None,
         ),
         ("thesis", |s| s.numerics.formulation = Formulation::Thesis, Some(BackendKind::Cpu)),
+        // The divergence-free solve (CPU reference only so far): incompressible, a step
+        // from the flow speed; it has no dissipation to scale with a sound speed.
+        (
+            "dfsph",
+            |s| {
+                s.numerics.formulation = Formulation::Dfsph;
+                s.numerics.dissipation = Some(Dissipation::None);
+                s.numerics.artificial_viscosity = 0.0;
+            },
+            Some(BackendKind::Cpu),
+        ),
         // The sound speed's trade: half and twice the default c0 = 10 sqrt(2 g H), so
         // (U/c0)^2, the density variation it aims at, is 4 % and 0.25 % against 1 %.
         ("c0-5U", |s| s.numerics.sound_speed_factor = 5.0, None),

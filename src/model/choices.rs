@@ -174,4 +174,60 @@ pub enum Formulation {
     /// whose walls stop particles (no-slip on the floor). CPU backend only; it does not use
     /// `artificial_viscosity` or `walls.slip`, which the seed's algorithm does not have.
     Thesis,
+    /// Divergence-free SPH (Bender & Koschier 2015, 2017): the same kernels, walls and
+    /// viscosity as `powder`, but incompressible. Each step solves for the pressure that
+    /// keeps the density at rest (to `[numerics.dfsph] density_error`) and, after the
+    /// drift, for the one that makes the velocity field divergence-free (to
+    /// `divergence_error`), by conjugate gradients; the step follows the flow speed, not a
+    /// sound speed (`src/solver/cpu/dfsph.rs`). CPU reference only, one phase.
+    Dfsph,
+}
+
+/// The settings of `numerics.formulation = "dfsph"` (`[numerics.dfsph]`). The defaults
+/// are SPlisHSPlasH's: a mean compression of 0.01 % after the density solve, a mean density
+/// change of 0.1 % per step after the divergence solve, at most 100 iterations each.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DfsphSettings {
+    /// Velocity CFL factor: dt <= cfl dx / max |v| (dx the particle spacing).
+    #[serde(default = "default_dfsph_cfl")]
+    pub cfl: f64,
+    /// Mean relative density error at which the density solve stops: over the n fluid
+    /// particles, sum |rho*_i / rho0 - 1| / n of the density rho* predicted after the
+    /// pressure's kick, counting where the pressure acts |e|, elsewhere inside the fluid
+    /// only a compression, on the free surface nothing.
+    #[serde(default = "default_density_error")]
+    pub density_error: f64,
+    /// The same mean of the relative density change per step, dt D rho_i/Dt / rho0, at
+    /// which the divergence solve stops.
+    #[serde(default = "default_divergence_error")]
+    pub divergence_error: f64,
+    /// Iterations after which each solve stops even if its error is larger (the step
+    /// goes on: the next step starts from what it reached).
+    #[serde(default = "default_max_iterations")]
+    pub max_iterations: u32,
+}
+
+fn default_dfsph_cfl() -> f64 {
+    0.4
+}
+fn default_density_error() -> f64 {
+    1.0e-4
+}
+fn default_divergence_error() -> f64 {
+    1.0e-3
+}
+fn default_max_iterations() -> u32 {
+    100
+}
+
+impl Default for DfsphSettings {
+    fn default() -> Self {
+        DfsphSettings {
+            cfl: default_dfsph_cfl(),
+            density_error: default_density_error(),
+            divergence_error: default_divergence_error(),
+            max_iterations: default_max_iterations(),
+        }
+    }
 }

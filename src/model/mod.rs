@@ -11,7 +11,7 @@ pub mod mueller;
 pub mod params;
 
 pub use mixture::MixtureParams;
-pub use choices::{Density, Dissipation, Formulation, KernelKind, PressureForce, ReferencePressure, Shifting, Slip, Stiffness};
+pub use choices::{Density, DfsphSettings, Dissipation, Formulation, KernelKind, PressureForce, ReferencePressure, Shifting, Slip, Stiffness};
 pub use params::{Grid, Params};
 
 /// For `skip_serializing_if`: a zero that is the default is left out of the resolved

@@ -67,6 +67,9 @@ pub struct Params {
     pub formulation: Formulation,
     /// The thesis formulation's fixed step [s] (0 in the powder formulation).
     pub fixed_dt: f64,
+    /// The settings of the divergence-free formulation (`formulation = "dfsph"` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dfsph: Option<super::DfsphSettings>,
     /// Rest density of a single-phase fluid; for a mixture the largest initial material
     /// density, which sets the common Tait stiffness B = rho0 c0^2 / gamma [kg/m^3].
     pub rho0: f64,

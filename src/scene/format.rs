@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::model::is_zero;
-pub use crate::model::choices::{Density, Dissipation, Formulation, KernelKind, PressureForce, ReferencePressure, Shifting, Slip, Stiffness};
+pub use crate::model::choices::{Density, DfsphSettings, Dissipation, Formulation, KernelKind, PressureForce, ReferencePressure, Shifting, Slip, Stiffness};
 pub use crate::model::mixture::Mixture;
 
 /// A complete scene. See `examples/*.toml` and the README's scene reference.
@@ -407,6 +407,10 @@ pub struct Numerics {
     /// The discretisation (`powder` or the seed's `thesis`).
     #[serde(default)]
     pub formulation: Formulation,
+    /// The settings of `formulation = "dfsph"`: its CFL factor and the errors at which its
+    /// two solves stop (`[numerics.dfsph]`; the defaults when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dfsph: Option<DfsphSettings>,
     /// The thesis formulation's fixed time step [s]. Default: the acoustic CFL limit
     /// cfl h / c at rest, taken once.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -506,6 +510,7 @@ impl Default for Numerics {
     fn default() -> Self {
         Numerics {
             formulation: Formulation::default(),
+            dfsph: None,
             time_step: None,
             kernel: KernelKind::default(),
             smoothing_ratio: default_smoothing_ratio(),

@@ -262,6 +262,11 @@ pub(super) fn validate(s: &Scene) -> Check {
             return Err("numerics.pressure_force: the thesis formulation's walls stop particles and push with no pressure; remove numerics.pressure_force or use formulation = \"powder\"".into());
         }
     }
+    if n.formulation == Formulation::Dfsph {
+        validate_dfsph(s)?;
+    } else if n.dfsph.is_some() {
+        return Err("numerics.dfsph: these are the settings of formulation = \"dfsph\"; set numerics.formulation = \"dfsph\" or remove [numerics.dfsph]".into());
+    }
     range("numerics.smoothing_ratio", n.smoothing_ratio, 0.8, 4.0, false, "h/dx; 1.2-2.0 is usual")?;
     range("numerics.cfl", n.cfl, 0.0, 1.0, true, "0.25 is safe for weakly compressible SPH")?;
     if let Some(c) = n.sound_speed {
@@ -464,5 +469,40 @@ fn in_plane(s: &Scene) -> Check {
         flat(&format!("walls.plane[{i}].normal"), p.normal)?;
     }
     flat("output.front_direction", s.output.front_direction)?;
+    Ok(())
+}
+
+/// The divergence-free formulation's settings, and the choices it does not have: it is
+/// incompressible (no sound speed for a dissipation to scale with, no density to carry)
+/// and single-phase, and its walls push with the solved pressure.
+fn validate_dfsph(s: &Scene) -> Result<(), String> {
+    let n = &s.numerics;
+    let d = n.dfsph.unwrap_or_default();
+    range("numerics.dfsph.cfl", d.cfl, 0.0, 1.0, true, "dt <= cfl dx / max |v|; 0.4 is usual")?;
+    range("numerics.dfsph.density_error", d.density_error, 0.0, 0.1, true, "mean relative compression; 1e-4 (0.01 %) is usual")?;
+    range("numerics.dfsph.divergence_error", d.divergence_error, 0.0, 1.0, true, "mean relative density change per step; 1e-3 (0.1 %) is usual")?;
+    if d.max_iterations == 0 || d.max_iterations > 10_000 {
+        return Err(format!("numerics.dfsph.max_iterations = {} is out of range [1, 10000]; 100 is usual", d.max_iterations));
+    }
+    let refuse = |key: &str, why: &str| Err(format!("{key} with formulation = \"dfsph\": {why}; remove {key} or use formulation = \"powder\""));
+    if s.mixture.is_some() {
+        return refuse("[mixture]", "the divergence-free solve holds one rest density, a mixture has a density per phase");
+    }
+    if n.artificial_viscosity > 0.0 || matches!(n.dissipation, Some(Dissipation::Riemann | Dissipation::ArtificialViscosity)) {
+        return refuse("numerics.dissipation", "both dissipations scale with the sound speed, which an incompressible solve does not have");
+    }
+    if n.density == Density::Continuity {
+        return refuse("numerics.density", "the divergence-free solve sums its density and drives it to rest");
+    }
+    if n.pressure_force != PressureForce::default() {
+        return refuse("numerics.pressure_force", "the divergence-free solve has its own pressure force");
+    }
+    if n.shifting != Shifting::None {
+        // Measured on the 2-D tank at H/40: a mean compression of 2 % against 0.02 % without.
+        return refuse("numerics.shifting", "a shift moves the particles after the density solve, which then cannot correct the compression it makes");
+    }
+    if let Some((key, _)) = bed_laws(s).next() {
+        return refuse(key, "the bed friction needs the walls' share of the step's pressure force, which the divergence-free solve does not split out yet");
+    }
     Ok(())
 }

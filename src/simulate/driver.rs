@@ -230,8 +230,19 @@ fn diverged(res: &Resolved, step: u64, t: f64, f: Failure, r: &crate::solver::Re
         ),
         FailureCause::LeftDomain => "passed through a wall and left the domain".to_string(),
     };
+    // What to change is the formulation's own step and pressure settings.
+    let advice = match &p.dfsph {
+        Some(d) => format!(
+            "Try a smaller numerics.dfsph.cfl (now {}), a smaller numerics.dfsph.density_error (now {:e}) or more numerics.dfsph.max_iterations (now {})",
+            d.cfl, d.density_error, d.max_iterations
+        ),
+        None => format!(
+            "Try a smaller numerics.cfl (now {}), a larger numerics.sound_speed_factor, or some numerics.artificial_viscosity",
+            p.cfl
+        ),
+    };
     Error::Diverged(format!(
-        "diverged at step {step} (t = {t:.6} s): particle {} {what}; the log holds every sample before it. Try a smaller numerics.cfl (now {}), a larger numerics.sound_speed_factor, or some numerics.artificial_viscosity",
-        f.particle, p.cfl
+        "diverged at step {step} (t = {t:.6} s): particle {} {what}; the log holds every sample before it. {advice}",
+        f.particle
     ))
 }

@@ -41,8 +41,9 @@ pub struct SimulateArgs {
     /// Interval between particle frames [s] (overrides output.frame_every).
     #[arg(long, value_name = "SECONDS")]
     pub frame_every: Option<f64>,
-    /// Discretisation (overrides numerics.formulation): this project's, or the seed
-    /// thesis's algorithm for comparison (CPU only).
+    /// Discretisation (overrides numerics.formulation): this project's weakly compressible
+    /// one, the divergence-free solve `dfsph` (CPU only so far), or the seed thesis's
+    /// algorithm for comparison (CPU only).
     #[arg(long, value_enum)]
     pub formulation: Option<crate::scene::Formulation>,
     /// After the run, take N more steps timing every pass (GPU timestamp queries, or the
@@ -145,6 +146,14 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             summary.frames,
             args.output.display()
         );
+    }
+    if let Some(solves) = backend.pressure_solves() {
+        if !args.quiet {
+            eprintln!("powder: {}", solves.summary());
+        }
+        if let Some(w) = solves.warning(res.params.dfsph.map_or(0, |d| d.max_iterations)) {
+            eprintln!("powder: warning: {w}");
+        }
     }
     if let Some(steps) = args.profile {
         let bytes = backend.memory_bytes();

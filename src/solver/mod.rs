@@ -68,6 +68,71 @@ pub trait Backend {
     fn memory_bytes(&self) -> u64 {
         0
     }
+    /// What the pressure solves of an incompressible formulation did so far; None in the
+    /// weakly compressible ones, whose pressure is the equation of state's.
+    fn pressure_solves(&self) -> Option<PressureSolves> {
+        None
+    }
+}
+
+/// What the pressure solves of `numerics.formulation = "dfsph"` did over the steps so far:
+/// their cost (iterations) and whether each reached its tolerance.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PressureSolves {
+    pub steps: u64,
+    /// The two solves of a step: the density solve (before the drift) and the divergence
+    /// solve (after it).
+    pub density: SolveTally,
+    pub divergence: SolveTally,
+}
+
+/// The sum over a run of one kind of pressure solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolveTally {
+    pub iterations: u64,
+    /// Solves that stopped at `max_iterations` with their error above the tolerance.
+    pub unconverged: u64,
+    /// The largest error a solve stopped at, and the tolerance it aimed at (relative).
+    pub error_max: f64,
+    pub tolerance: f64,
+}
+
+impl SolveTally {
+    /// Counts one solve that stopped with `iterations` done and `error` left.
+    pub fn add(&mut self, iterations: u32, error: f64) {
+        self.iterations += iterations as u64;
+        self.unconverged += (error > self.tolerance) as u64;
+        self.error_max = self.error_max.max(error);
+    }
+}
+
+impl PressureSolves {
+    /// One line for the end of a run: the mean iterations per step of each solve.
+    pub fn summary(&self) -> String {
+        let per_step = |t: &SolveTally| t.iterations as f64 / self.steps.max(1) as f64;
+        format!(
+            "pressure solves: {:.1} density + {:.1} divergence iterations per step over {} steps; largest errors left {:.1e} and {:.1e} (tolerances {:.0e}, {:.0e})",
+            per_step(&self.density),
+            per_step(&self.divergence),
+            self.steps,
+            self.density.error_max,
+            self.divergence.error_max,
+            self.density.tolerance,
+            self.divergence.tolerance
+        )
+    }
+
+    /// A warning when some solves stopped at their iteration limit short of their
+    /// tolerance: the run went on with a pressure that left a larger error.
+    pub fn warning(&self, max_iterations: u32) -> Option<String> {
+        let (d, v) = (self.density.unconverged, self.divergence.unconverged);
+        (d + v > 0).then(|| {
+            format!(
+                "{d} density and {v} divergence solves of {} steps stopped at numerics.dfsph.max_iterations = {max_iterations} above their tolerance (largest errors left {:.1e} and {:.1e}); raise max_iterations or loosen density_error / divergence_error",
+                self.steps, self.density.error_max, self.divergence.error_max
+            )
+        })
+    }
 }
 
 /// Mean cost of each pass per step, in step order.

@@ -62,11 +62,59 @@ pub fn open(kind: BackendKind, res: &Resolved) -> Box<dyn Backend> {
 
 /// Runs the resolved scene into `dir/name.mcap` and opens the log.
 pub fn run_to_log(which: Which, res: &Resolved, text: &str, dir: &Path, name: &str) -> LogReader {
+    run_keeping_backend(which, res, text, dir, name).0
+}
+
+/// [`run_to_log`], and the backend after the run (what its solves did, its state).
+pub fn run_keeping_backend(which: Which, res: &Resolved, text: &str, dir: &Path, name: &str) -> (LogReader, Box<dyn Backend>) {
     let path = dir.join(format!("{name}.mcap"));
     let mut b = backend(which, res);
     let mut meta = BTreeMap::new();
     meta.insert("backend".to_string(), b.info().name);
     let log = LogWriter::create(&path, &meta, "scene.toml", text.as_bytes(), &res.to_json()).expect("log opens");
     driver::run(b.as_mut(), res, log, &driver::NoProgress, &AtomicBool::new(false)).expect("run completes");
-    LogReader::open(&path).expect("log reads back")
+    (LogReader::open(&path).expect("log reads back"), b)
+}
+
+/// How far a 2-D tank's pressure is from rho0 g (H - y), as shares of rho0 g H, with each
+/// particle's height and pressure averaged over the frames from `from` s on (which filters
+/// what is left of the start-up oscillation): the floor layer's mean error (signed) and
+/// the largest error of the mean over `band` lattice layers, below the three surface
+/// layers, where the summed density is deficient by construction.
+pub fn hydrostatic_errors(res: &Resolved, frames: &[powder::record::ParticleFrame], from: f64, band: usize) -> (f64, f64) {
+    let p = &res.params;
+    let g = -p.gravity[1];
+    // Fluid height: the lattice fills [0, H) with H a whole number of layers.
+    let height = res.fluid_pos.iter().map(|x| x[1]).fold(0.0, f64::max) + 0.5 * p.dx;
+    let scale = p.rho0 * g * height;
+    let late: Vec<_> = frames.iter().filter(|f| f.t >= from).collect();
+    assert!(late.len() >= 3, "need several late frames, got {}", late.len());
+    let n = res.fluid_particles;
+    let mut y_mean = vec![0.0; n];
+    let mut p_mean = vec![0.0; n];
+    for f in &late {
+        for i in 0..n {
+            y_mean[i] += f.position[i][1] as f64 / late.len() as f64;
+            p_mean[i] += f.pressure[i] as f64 / late.len() as f64;
+        }
+    }
+    let layer_error = |members: &[usize]| {
+        let y = members.iter().map(|&i| y_mean[i]).sum::<f64>() / members.len() as f64;
+        let pl = members.iter().map(|&i| p_mean[i]).sum::<f64>() / members.len() as f64;
+        (pl - p.rho0 * g * (height - y)) / scale
+    };
+    let bottom: Vec<usize> = (0..n).filter(|&i| y_mean[i] < p.dx).collect();
+    assert!(!bottom.is_empty());
+    let floor = layer_error(&bottom);
+    let layers = (height / p.dx).round() as usize;
+    let mut worst: f64 = 0.0;
+    let below_surface = layers.saturating_sub(3);
+    let layer = |i: usize| (y_mean[i] / p.dx).floor() as usize;
+    for l in (0..below_surface).step_by(band) {
+        let members: Vec<usize> = (0..n).filter(|&i| (l..(l + band).min(below_surface)).contains(&layer(i))).collect();
+        if !members.is_empty() {
+            worst = worst.max(layer_error(&members).abs());
+        }
+    }
+    (floor, worst)
 }

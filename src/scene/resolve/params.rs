@@ -42,7 +42,7 @@ pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Param
     let c_max = if rho_min < rho0 && !per_phase { c0 * (rho0 / rho_min).sqrt() } else { c0 };
     let (up, floor) = up_and_floor(g, &d.min, &dmax);
     let fixed_dt = match num.formulation {
-        Formulation::Powder => 0.0,
+        Formulation::Powder | Formulation::Dfsph => 0.0,
         Formulation::Thesis => num.time_step.unwrap_or(num.cfl * h / c_max),
     };
     let max_speed = num.max_speed.unwrap_or(c0);
@@ -64,6 +64,7 @@ pub(super) fn derive(scene: &Scene, lat: Lattice, fluid: &Fluid) -> Result<Param
         kernel: num.kernel,
         h,
         formulation: num.formulation,
+        dfsph: (num.formulation == Formulation::Dfsph).then(|| num.dfsph.unwrap_or_default()),
         fixed_dt,
         rho0,
         nu: scene.material.viscosity,

@@ -38,3 +38,18 @@ pub fn kick(dt: f64, vel: &mut [[f64; 3]], acc: &[[f64; 3]]) {
 pub fn half_step(dt: f64, q: &mut [f64], rate: &[f64]) {
     q.par_iter_mut().zip(rate).with_min_len(1024).for_each(|(f, d)| *f += 0.5 * dt * d);
 }
+
+/// x += dt v, periodic axes wrapped: the divergence-free formulation's drift, whose
+/// velocities the solves have already advanced (`super::dfsph`).
+pub fn drift(params: &Params, dt: f64, pos: &mut [[f64; 3]], vel: &[[f64; 3]]) {
+    let len = params.domain_len();
+    pos.par_iter_mut().zip(vel).with_min_len(1024).for_each(|(x, v)| {
+        for a in 0..3 {
+            x[a] += dt * v[a];
+            if params.periodic[a] {
+                let lo = params.domain_min[a];
+                x[a] = lo + (x[a] - lo).rem_euclid(len[a]);
+            }
+        }
+    });
+}

@@ -13,6 +13,7 @@
 pub mod basal_friction;
 pub mod continuity;
 pub mod density;
+pub mod dfsph;
 pub mod dutykh_coupling;
 pub mod fick_mixing;
 pub mod forces;
@@ -113,9 +114,28 @@ pub struct CpuSolver {
     /// volumes (the rest volume for extrapolated walls).
     wall_self: Vec<f64>,
     wall_volume: Vec<f64>,
+    /// The divergence-free formulation's state (`formulation = "dfsph"`; None otherwise).
+    dfsph: Option<DfsphState>,
     /// Per-pass timing, when profiling.
     clock: PassClock,
     profiling: bool,
+}
+
+/// What the divergence-free formulation keeps from step to step (sorted order).
+struct DfsphState {
+    settings: crate::model::DfsphSettings,
+    /// The step's kernel gradients and alpha_i = 1 / D_i ([`dfsph::dfsph_factor`]).
+    gradients: dfsph::Gradients,
+    alpha: Vec<f64>,
+    /// p / rho^2 of the last density and divergence solves (their warm starts).
+    pi_density: Vec<f64>,
+    pi_divergence: Vec<f64>,
+    scratch: dfsph::Scratch,
+    /// Zero pressures: the force pass then gives every force but the pressure.
+    zero_p: Vec<f64>,
+    zero_wall_p: Vec<f64>,
+    /// What the solves did so far.
+    solves: crate::solver::PressureSolves,
 }
 
 /// Puts `q` in the sort's order: q'[i] = q[perm[i]], through `buf`.
@@ -190,6 +210,21 @@ impl CpuSolver {
             wall_phi: vec![1.0; nw],
             wall_self,
             wall_volume: vec![0.0; nw],
+            dfsph: res.params.dfsph.map(|settings| DfsphState {
+                settings,
+                gradients: dfsph::Gradients::default(),
+                alpha: vec![0.0; n],
+                pi_density: vec![0.0; n],
+                pi_divergence: vec![0.0; n],
+                scratch: dfsph::Scratch::default(),
+                zero_p: vec![0.0; n],
+                zero_wall_p: vec![0.0; nw],
+                solves: crate::solver::PressureSolves {
+                    density: crate::solver::SolveTally { tolerance: settings.density_error, ..Default::default() },
+                    divergence: crate::solver::SolveTally { tolerance: settings.divergence_error, ..Default::default() },
+                    ..Default::default()
+                },
+            }),
             clock: PassClock::default(),
             profiling: false,
         };
@@ -260,6 +295,10 @@ impl CpuSolver {
         if self.params.continuity {
             gather(&mut self.carried, &mut self.gathered_phi, perm);
         }
+        if let Some(df) = &mut self.dfsph {
+            gather(&mut df.pi_density, &mut self.gathered_phi, perm);
+            gather(&mut df.pi_divergence, &mut self.gathered_phi, perm);
+        }
         self.coords.fill(&self.pos);
         for (i, &id) in self.id.iter().enumerate() {
             self.order[id as usize] = i as u32;
@@ -286,6 +325,28 @@ impl CpuSolver {
             density::carried(prm, &self.carried, &mut self.volume, &mut self.rho, &mut self.p);
         }
         self.clock.mark("density");
+        if let Some(df) = &mut self.dfsph {
+            // The new neighbourhood's factors, then the divergence solve on the velocities
+            // the density solve left (none before the first step: nothing has moved).
+            dfsph::gradients(prm, &self.pos, &self.wall_pos, &self.lists, &mut df.gradients);
+            dfsph::dfsph_factor(prm, &self.lists, &df.gradients, &mut df.alpha);
+            if dt > 0.0 {
+                let sys = dfsph::System {
+                    rho: &self.rho,
+                    sigma: &self.sigma,
+                    alpha: &df.alpha,
+                    lists: &self.lists,
+                    gradients: &df.gradients,
+                };
+                let done = dfsph::divergence_solve(prm, &df.settings, &sys, dt, &mut self.vel, &mut df.pi_divergence, &mut df.scratch);
+                df.solves.divergence.add(done.iterations, done.error);
+            }
+            // The step's pressure, both solves', for the record and the walls.
+            self.p.par_iter_mut().zip(&self.rho).zip(df.pi_density.par_iter().zip(&df.pi_divergence)).for_each(|((p, &rho), (&a, &b))| {
+                *p = (a + b) * rho * rho;
+            });
+            self.clock.mark("dfsph_divergence");
+        }
         wall_pressure::wall_pressure(
             prm,
             &self.wall_pos,
@@ -303,16 +364,25 @@ impl CpuSolver {
             (&self.wall_self, &mut self.wall_volume),
         );
         self.clock.mark("wall_pressure");
+        // The divergence-free formulation's pressure is its solves': the force pass gives
+        // every other force.
+        let (fluid_p, wall_p) = match &self.dfsph {
+            Some(df) => (&df.zero_p, &df.zero_wall_p),
+            None => (&self.p, &self.wall_p),
+        };
         let fluid =
-            FluidView { pos: &self.pos, vel: &self.vel, volume: &self.volume, sigma: &self.sigma, rho: &self.rho, p: &self.p, phi: &self.phi };
+            FluidView { pos: &self.pos, vel: &self.vel, volume: &self.volume, sigma: &self.sigma, rho: &self.rho, p: fluid_p, phi: &self.phi };
         let wall = WallView {
             pos: &self.wall_pos,
             vel: &self.wall_vel,
             rho: &self.wall_rho,
-            p: &self.wall_p,
+            p: wall_p,
             volume: &self.wall_volume,
         };
         forces::forces(prm, &fluid, &wall, &self.lists, &mut self.acc, &mut self.shift);
+        if self.dfsph.is_some() {
+            dfsph::wall_rise(prm, &self.pos, &self.wall_pos, &self.lists, &mut self.acc);
+        }
         self.clock.mark("forces");
         if prm.continuity {
             continuity::continuity(prm, &fluid, (&self.wall_pos, &self.wall_volume), &self.lists, &mut self.drho);
@@ -352,6 +422,9 @@ impl CpuSolver {
         if let Some((particle, cause)) = r.bad {
             return Err(Failure { particle, cause, steps_before: 0 });
         }
+        if self.dfsph.is_some() {
+            return Ok(self.step_dfsph(remaining, &r));
+        }
         let dt = Params::next_dt(remaining, self.params.dt_limit(r.speed_max, r.accel_max));
         if dt <= 0.0 {
             return Ok(0.0);
@@ -373,6 +446,35 @@ impl CpuSolver {
         self.clock.mark("kick");
         Ok(dt)
     }
+
+    /// One divergence-free step (`dfsph`), from a state whose other forces `acc` holds:
+    /// dt from the flow -> v* = v + dt a -> density solve -> drift -> sort, density,
+    /// factors, divergence solve, every other force (in `evaluate`).
+    fn step_dfsph(&mut self, remaining: f64, r: &Reduction) -> f64 {
+        let df = self.dfsph.as_mut().expect("dfsph state");
+        let dt = Params::next_dt(remaining, dfsph::dfsph_dt(&self.params, &df.settings, r.speed_max, r.accel_max));
+        if dt <= 0.0 {
+            return 0.0;
+        }
+        self.vel.par_iter_mut().zip(&self.acc).with_min_len(1024).for_each(|(v, a)| (0..3).for_each(|k| v[k] += dt * a[k]));
+        let sys = dfsph::System {
+            rho: &self.rho,
+            sigma: &self.sigma,
+            alpha: &df.alpha,
+            lists: &self.lists,
+            gradients: &df.gradients,
+        };
+        let done = dfsph::density_solve(&self.params, &df.settings, &sys, dt, &mut self.vel, &mut df.pi_density, &mut df.scratch);
+        df.solves.density.add(done.iterations, done.error);
+        df.solves.steps += 1;
+        self.clock.mark("dfsph_density");
+        integrate::drift(&self.params, dt, &mut self.pos, &self.vel);
+        self.clock.mark("kick_drift");
+        self.t += dt;
+        self.evaluate(dt);
+        dt
+    }
+
 
     fn reduce_state(&self) -> Reduction {
         let summation = self.params.pressure_force == crate::model::PressureForce::Conservative;
@@ -405,6 +507,13 @@ impl Backend for CpuSolver {
             + coords(&self.coords) + coords(&self.wall_coords) + b(&self.wall_pos) + b(&self.wall_id)
             + b(&self.wall_cells.first) + b(&self.wall_near) + b(&self.wall_p) + b(&self.wall_rho)
             + b(&self.wall_vel) + b(&self.wall_phi)
+            + self.dfsph.as_ref().map_or(0, |d| {
+                d.gradients.heap_bytes() + b(&d.alpha) + b(&d.pi_density) + b(&d.pi_divergence) + d.scratch.heap_bytes() + b(&d.zero_p) + b(&d.zero_wall_p)
+            })
+    }
+
+    fn pressure_solves(&self) -> Option<crate::solver::PressureSolves> {
+        self.dfsph.as_ref().map(|df| df.solves)
     }
 
     fn info(&self) -> BackendInfo {

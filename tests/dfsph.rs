@@ -1,0 +1,222 @@
+//! The divergence-free formulation (`numerics.formulation = "dfsph"`, issue 20): an
+//! incompressible pressure solved every step, so the step follows the flow speed.
+//!
+//! What it must show: the tank at rest holds the hydrostatic pressure with its density at
+//! rest; the dam break's front follows Martin & Moyce as closely as the weakly
+//! compressible scheme's, in a fraction of its steps; a rerun gives the same bits, whatever
+//! the number of threads; a run that diverges stops like any other; bad settings and the
+//! combinations it does not have are refused with one line. It runs on the CPU reference
+//! only (the GPU refuses it with one line, tested here too).
+use crate::common;
+
+use common::*;
+use powder::bench::reference::{GATE_SHIFT, interp, martin_moyce};
+use powder::scene::resolve::Overrides;
+use powder::solver::{Backend, cpu::CpuSolver};
+use std::path::Path;
+use std::process::{Command, Output};
+
+/// examples/hydrostatic_2d.toml (H = 0.1 m at H/40, gravity ramped over 0.1 s) with the
+/// divergence-free solve, to 1 s, and `edits`.
+fn tank(edits: &[(&str, &str)]) -> String {
+    let mut all = vec![("density = \"continuity\"", "formulation = \"dfsph\""), ("end_time = 0.3", "end_time = 1.0")];
+    all.extend_from_slice(edits);
+    scene_text("hydrostatic_2d.toml", &all)
+}
+
+#[test]
+fn tank_holds_the_hydrostatic_pressure_at_rest_density() {
+    let text = tank(&[]);
+    let res = resolve(&text, &Overrides::default());
+    let dir = tempfile::tempdir().unwrap();
+    let (log, backend) = run_keeping_backend(Which::Cpu, &res, &text, dir.path(), "tank");
+    // The last half second, with gravity fully on for 0.4 s before it.
+    let frames = log.frames().unwrap();
+    let (floor, worst) = hydrostatic_errors(&res, &frames, 0.5, 2);
+    let (_, single) = hydrostatic_errors(&res, &frames, 0.5, 1);
+    eprintln!("floor {:+.3} %, worst layer pair {:.3} %, worst layer {:.3} % of rho g H", floor * 100.0, worst * 100.0, single * 100.0);
+    // The weakly compressible tank's bounds (tests/hydrostatic.rs): 2 % at the floor, 3 %
+    // for the profile, here of pairs of layers: measured +1.39 % and 0.89 % (+0.92 % and
+    // 1.36 % before the solves read cached gradients: the same sums in another order, so
+    // the tank's noise moves the floor's mean by half a point). Near the floor the solved
+    // pressure alternates from layer to layer (layers 1 and 3 3-3.6 % under, 0, 2 and 4
+    // within 1.4 % over; an odd-even mode of the pressure equation, whose operator D G
+    // reaches two layers), which a pair averages out; 5 % bounds a single layer so that the
+    // mode cannot grow unseen.
+    // A wall that only mirrored the particle's pressure (Akinci et al.'s, without dfsph::wall_rise) put the floor row 40 %
+    // over at H/20; a density rate that counted the wall once while the push counts it twice
+    // (dfsph::WALL_MIRROR; a system the conjugate gradients cannot solve) diverged at 0.47 s.
+    assert!(floor.abs() < 0.02, "floor pressure off by {:.2} % of rho g H", floor * 100.0);
+    assert!(worst < 0.03, "pressure profile off by {:.2} % of rho g H", worst * 100.0);
+    assert!(single < 0.05, "a single layer's pressure off by {:.2} % of rho g H", single * 100.0);
+
+    let diags = log.diagnostics().unwrap();
+    let late: Vec<_> = diags.iter().filter(|d| d.t >= 0.5).collect();
+    let compression = late.iter().map(|d| d.density_error_mean).sum::<f64>() / late.len() as f64;
+    let still = diags.last().unwrap().kinetic_energy / (res.params.mass * res.fluid_particles as f64 * 9.81 * 0.1);
+    eprintln!("mean compression {compression:.2e}; kinetic energy at 1 s {still:.2e} M g H");
+    // The logged compression is the summed density after the drift; the solve's tolerance
+    // (1e-4) is on the density it predicts to first order in dt. Measured 1.9e-4 at 1e-4,
+    // 1.8e-4 at 1e-5 (a floor set by the drift's second order, not by the solve) and 7.4e-4
+    // at 1e-3; the weakly compressible scheme's aim is 1e-2 (c0 = 10 v_max). 3e-4 holds the
+    // floor and fails a solve that stops short (7.4e-4).
+    assert!(compression < 3.0e-4, "mean compression {compression:.2e} over the last half second");
+    // Still water: measured 1.5e-4 M g H of kinetic energy at 1 s, a noise that starts at
+    // the free surface. 5e-4 leaves room for another platform's rounding, not for a tank
+    // that sloshes (a 1 % bias in the wall pressure gives 1e-2).
+    assert!(still < 5.0e-4, "kinetic energy {still:.2e} M g H at 1 s");
+
+    // The solves' cost and convergence: measured 27 density iterations per step, the
+    // divergence solve's warm start alone meeting its 1e-3, one density solve of 385
+    // stopping at the iteration limit (3.8e-4 left).
+    let solves = backend.pressure_solves().expect("dfsph reports its solves");
+    eprintln!("{}", solves.summary());
+    assert_eq!(solves.steps, diags.last().unwrap().step);
+    assert!(solves.density.iterations > 0, "the density solve never iterated");
+    assert!(solves.density.unconverged * 100 <= solves.steps, "{solves:?}");
+}
+
+/// The largest front error (x/a against Martin & Moyce, gate shift applied) over their
+/// points up to T = 3, and the run's steps.
+fn dam_break_error(across: u32) -> (f64, u64) {
+    let a: f64 = 0.05715;
+    let tu = (a / (2.0 * 9.81)).sqrt();
+    let dx = format!("spacing = {}", a / across as f64);
+    let text = scene_text("dam_break_2d_dfsph.toml", &[("spacing = 0.00142875", &dx)]);
+    let res = resolve(&text, &Overrides { until: Some(3.05 * tu), ..Default::default() });
+    let dir = tempfile::tempdir().unwrap();
+    let d = run_to_log(Which::Cpu, &res, &text, dir.path(), "dam_break").diagnostics().unwrap();
+    let run: Vec<(f64, f64)> = d.iter().map(|s| (s.t / tu, s.front_position / a)).collect();
+    let worst = martin_moyce()
+        .into_iter()
+        .filter(|&(t, _)| t > GATE_SHIFT && t <= 3.0)
+        .map(|(t, z)| ((interp(&run, t - GATE_SHIFT) - z) / z).abs())
+        .fold(0.0, f64::max);
+    (worst, d.last().unwrap().step)
+}
+
+#[test]
+fn dam_break_front_follows_martin_moyce_in_few_steps() {
+    let (worst, steps) = dam_break_error(40);
+    eprintln!("a/40: worst front error {:.2} % in {steps} steps", worst * 100.0);
+    // The weakly compressible test's bound (tests/dam_break.rs), 10 %: measured 7.0 % (the
+    // weakly compressible scheme: 7.4 %), the gap to the experiment both schemes share.
+    assert!(worst < 0.10, "front deviates from Martin & Moyce by {:.1} %", worst * 100.0);
+    // The point of the formulation. Measured 370 steps to T = 3.05 (0.164 s), where the
+    // weakly compressible example takes about 5 700: a step tied to the sound speed again
+    // (a tenth of this one) fails.
+    assert!(steps < 600, "{steps} steps");
+}
+
+/// Digests of the state after each of `steps` steps on a pool of `threads` threads.
+fn digests(text: &str, threads: usize, steps: usize) -> Vec<u64> {
+    let res = resolve(text, &Overrides::default());
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| {
+        let mut s = CpuSolver::new(&res);
+        let mut t = 0.0;
+        (0..steps)
+            .map(|_| {
+                let adv = s.advance(t, 1.0, 1).expect("step");
+                assert!(adv.failure.is_none(), "diverged: {adv:?}");
+                t += adv.elapsed;
+                s.state_digest()
+            })
+            .collect()
+    })
+}
+
+#[test]
+fn reruns_give_the_same_bits_for_any_thread_count() {
+    // a/20, moving from the first step: every solve iterates.
+    let text = scene_text("dam_break_2d_dfsph.toml", &[("spacing = 0.00142875", "spacing = 0.0028575")]);
+    let one = digests(&text, 1, 40);
+    assert_eq!(digests(&text, 1, 40), one, "a rerun differs");
+    assert_eq!(digests(&text, 2, 40), one, "two threads differ from one");
+    // And the log: the same scene run twice (in two folders: the log names its own file)
+    // gives the same bytes.
+    let logs: Vec<Vec<u8>> = (0..2)
+        .map(|_| {
+            let dir = tempfile::tempdir().unwrap();
+            std::fs::write(dir.path().join("s.toml"), &text).unwrap();
+            let o = powder(dir.path(), &["simulate", "s.toml", "-o", "run.mcap", "--backend", "cpu", "--until", "0.02", "-q"]);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            std::fs::read(dir.path().join("run.mcap")).unwrap()
+        })
+        .collect();
+    assert!(logs[0] == logs[1], "logs differ");
+}
+
+fn powder(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_powder")).args(args).current_dir(dir).env("SOURCE_DATE_EPOCH", "0").output().expect("powder runs")
+}
+
+/// Exit `code`, one line on stderr containing every `expect`, no panic.
+fn assert_one_line(o: &Output, code: i32, expect: &[&str]) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(code), "stderr: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line expected, got: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for e in expect {
+        assert!(err.contains(e), "`{e}` not in: {err}");
+    }
+}
+
+#[test]
+fn bad_settings_and_missing_combinations_are_refused_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: &[(&str, &str, &[&str])] = &[
+        ("cfl = 0.4", "cfl = 0.0", &["numerics.dfsph.cfl", "0.4 is usual"]),
+        ("cfl = 0.4", "cfl = 1.5", &["numerics.dfsph.cfl"]),
+        ("density_error = 1.0e-4", "density_error = -1.0e-4", &["numerics.dfsph.density_error"]),
+        ("divergence_error = 1.0e-3", "divergence_error = 0.0", &["numerics.dfsph.divergence_error"]),
+        ("max_iterations = 100", "max_iterations = 0", &["numerics.dfsph.max_iterations", "[1, 10000]"]),
+        ("max_iterations = 100", "max_iterations = 100\ntolerance = 1", &["tolerance"]),
+        ("formulation = \"dfsph\"", "formulation = \"dfsph\"\ndissipation = \"riemann\"", &["numerics.dissipation", "sound speed"]),
+        ("formulation = \"dfsph\"", "formulation = \"dfsph\"\nshifting = \"delta-plus\"", &["numerics.shifting", "remove numerics.shifting"]),
+        ("formulation = \"dfsph\"", "formulation = \"dfsph\"\ndensity = \"continuity\"", &["numerics.density"]),
+        ("formulation = \"dfsph\"", "formulation = \"powder\"", &["numerics.dfsph", "set numerics.formulation = \"dfsph\""]),
+    ];
+    let example = scene_text("dam_break_2d_dfsph.toml", &[]);
+    for (k, (from, to, expect)) in cases.iter().enumerate() {
+        assert_eq!(example.matches(from).count(), 1, "the example has no single `{from}`");
+        let name = format!("bad{k}.toml");
+        std::fs::write(dir.path().join(&name), example.replace(from, to)).unwrap();
+        let o = powder(dir.path(), &["simulate", &name, "-o", "x.mcap", "--backend", "cpu", "-q"]);
+        assert_one_line(&o, 2, expect);
+        assert!(!dir.path().join("x.mcap").exists(), "case {k}: a refused scene wrote a log");
+    }
+    // The GPU path does not have it yet: refused before a log is made.
+    std::fs::write(dir.path().join("ok.toml"), &example).unwrap();
+    let o = powder(dir.path(), &["simulate", "ok.toml", "-o", "x.mcap", "--backend", "gpu", "-q"]);
+    assert_one_line(&o, 2, &["dfsph", "--backend cpu"]);
+}
+
+#[test]
+fn a_run_that_diverges_stops_with_its_own_advice_and_a_readable_log() {
+    // Half a metre per second is exceeded at about T = 0.5 of the collapse: the guard
+    // every formulation has (numerics.max_speed) trips.
+    let dir = tempfile::tempdir().unwrap();
+    let text = scene_text("dam_break_2d_dfsph.toml", &[("spacing = 0.00142875", "spacing = 0.0028575"), ("formulation = \"dfsph\"", "formulation = \"dfsph\"\nmax_speed = 0.5")]);
+    std::fs::write(dir.path().join("s.toml"), text).unwrap();
+    let o = powder(dir.path(), &["simulate", "s.toml", "-o", "s.mcap", "--backend", "cpu", "-q"]);
+    assert_one_line(&o, 1, &["diverged at step", "numerics.max_speed", "numerics.dfsph.cfl (now 0.4)"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("sound_speed_factor") && !err.contains("artificial_viscosity"), "advice for another formulation: {err}");
+    let log = powder::record::LogReader::open(&dir.path().join("s.mcap")).unwrap();
+    assert_eq!(log.metadata("powder.outcome").unwrap()["status"], "diverged");
+    assert!(!log.diagnostics().unwrap().is_empty());
+}
+
+#[test]
+fn a_solve_stopped_short_is_reported() {
+    // Three iterations cannot bring the collapse's density solves to 1e-4 (measured: 170
+    // of 211 stop short at a/20); the run goes on and says so in one warning line.
+    let dir = tempfile::tempdir().unwrap();
+    let text = scene_text("dam_break_2d_dfsph.toml", &[("spacing = 0.00142875", "spacing = 0.0028575"), ("max_iterations = 100", "max_iterations = 3")]);
+    std::fs::write(dir.path().join("s.toml"), text).unwrap();
+    let o = powder(dir.path(), &["simulate", "s.toml", "-o", "s.mcap", "--backend", "cpu", "--until", "0.05", "-q"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("powder: warning:") && err.contains("stopped at numerics.dfsph.max_iterations = 3"), "{err}");
+}
