@@ -97,7 +97,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let di = dens[i];
     let vi = vel[i];
     let g = gravity_at(clock.t0 + clock.elapsed);
-    let me = Side(1.0 / di.x, di.y, di.z - reference_pressure(g, xi), vi.xyz, particle_mu(vi.w), sound_speed(vi.w), rest_density(vi.w));
+    // The divergence-free formulation's pressure is its solves' (dfsph_solve.wgsl): this
+    // pass gives every other force, as with zero pressures (CpuSolver::evaluate).
+    let dfsph = P.dfsph != 0u;
+    let me = Side(1.0 / di.x, di.y, select(di.z, 0.0, dfsph) - reference_pressure(g, xi), vi.xyz, particle_mu(vi.w), sound_speed(vi.w), rest_density(vi.w));
     let wall_viscous = P.no_slip != 0u;
     // The Riemann dissipation needs the walls' normal before the walk: a walk of its own.
     var normal = vec3<f32>(0.0);
@@ -120,7 +123,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let dj = dens[j];
                 let vj = vel[j];
                 let dw = kernel_dw(r);
-                let p_j = dj.z - reference_pressure(g, pos[j].xyz);
+                let p_j = select(dj.z, 0.0, dfsph) - reference_pressure(g, pos[j].xyz);
                 let other = Side(1.0 / dj.x, dj.y, p_j, vj.xyz, particle_mu(vj.w), sound_speed(vj.w), rest_density(vj.w));
                 f += pair_force(dw, d, r, me, other, true);
                 if (P.riemann != 0u && r > 0.0) {
@@ -140,7 +143,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let r = sqrt(r2);
                 let s = wall[w];
                 let dw = kernel_dw(r);
-                let p_w = s.vel_p.w - reference_pressure(g, wall_pos[w].xyz);
+                let p_w = select(s.vel_p.w, 0.0, dfsph) - reference_pressure(g, wall_pos[w].xyz);
                 let other = Side(s.rho.z, s.rho.x, p_w, s.vel_p.xyz, me.mu, me.c, me.rest);
                 f += pair_force(dw, d, r, me, other, wall_viscous);
                 // The wall stands still (its ghost velocity is for the viscous term only); the

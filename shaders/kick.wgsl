@@ -17,3 +17,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let v = vel[i];
     vel[i] = vec4<f32>(v.xyz + 0.5 * dt * a.xyz, v.w + 0.5 * dt * a.w);
 }
+
+// The divergence-free formulation's prediction v* = v + dt a of every force but the
+// pressure (mirrors CpuSolver::step_dfsph): the density solve then corrects v*.
+@compute @workgroup_size(64)
+fn predict(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = linear_index(gid, nwg);
+    if (i >= P.n_fluid) { return; }
+    let dt = clock.dt;
+    if (dt <= 0.0) { return; }
+    let v = vel[i];
+    vel[i] = vec4<f32>(v.xyz + dt * acc[i].xyz, v.w);
+}

@@ -36,3 +36,20 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     vel[i] = vec4<f32>(v, v4.w + 0.5 * dt * a.w);
     pos[i] = vec4<f32>(x, 0.0);
 }
+
+// The divergence-free formulation's drift x += dt v with the solved velocities (mirrors
+// drift in src/solver/cpu/integrate.rs): periodic axes wrapped.
+@compute @workgroup_size(64)
+fn drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = linear_index(gid, nwg);
+    if (i >= P.n_fluid) { return; }
+    let dt = clock.dt;
+    if (dt <= 0.0) { return; }
+    var x = pos[i].xyz + dt * vel[i].xyz;
+    let lo = P.domain_min.xyz;
+    let L = P.domain_len.xyz;
+    if (P.periodic.x != 0u) { x.x = lo.x + (x.x - lo.x) - L.x * floor((x.x - lo.x) / L.x); }
+    if (P.periodic.y != 0u) { x.y = lo.y + (x.y - lo.y) - L.y * floor((x.y - lo.y) / L.y); }
+    if (P.periodic.z != 0u) { x.z = lo.z + (x.z - lo.z) - L.z * floor((x.z - lo.z) / L.z); }
+    pos[i] = vec4<f32>(x, 0.0);
+}

@@ -48,10 +48,20 @@ fn finish_diag(@builtin(local_invocation_index) t: u32) {
     if (t == 0u) { result[0] = sh[0]; }
 }
 
-@compute @workgroup_size(256)
-fn finish_step(@builtin(local_invocation_index) t: u32) {
-    fold(t);
-    if (t != 0u) { return; }
+// The divergence-free formulation's step from the flow (mirrors dfsph::dfsph_dt): cfl dx /
+// max |v|, the body-force limit 0.25 sqrt(h / |a|) and the viscous 0.125 h^2 / nu; at rest
+// with nothing acting, cfl h / c0.
+fn dfsph_dt(speed: f32, accel: f32) -> f32 {
+    var dt = 3.4028234e38;
+    var limited = false;
+    if (speed > 0.0) { dt = P.dfsph_cfl_dx / speed; limited = true; }
+    if (accel > 0.0) { dt = min(dt, 0.25 * sqrt(P.h / accel)); limited = true; }
+    if (P.nu > 0.0) { dt = min(dt, 0.125 * P.h * P.h / P.nu); limited = true; }
+    if (!limited) { dt = P.dfsph_rest_dt; }
+    return dt;
+}
+
+fn advance_clock(t: u32, dfsph: bool) {
     let r = sh[0];
     result[0] = r;
     var c = clock;
@@ -62,7 +72,11 @@ fn finish_step(@builtin(local_invocation_index) t: u32) {
             c.fail_id = r.bad_id;
             c.fail_steps = c.steps;
         } else if (c.remaining > 0.0) {
-            dt = next_dt(c.remaining, dt_limit(r.speed_max, r.accel_max));
+            if (dfsph) {
+                dt = next_dt(c.remaining, dfsph_dt(r.speed_max, r.accel_max));
+            } else {
+                dt = next_dt(c.remaining, dt_limit(r.speed_max, r.accel_max));
+            }
         }
     }
     c.dt = dt;
@@ -74,4 +88,19 @@ fn finish_step(@builtin(local_invocation_index) t: u32) {
         c.last_dt = dt;
     }
     clock = c;
+}
+
+// finish_step for the divergence-free formulation: its step follows the flow.
+@compute @workgroup_size(256)
+fn finish_dfsph_step(@builtin(local_invocation_index) t: u32) {
+    fold(t);
+    if (t != 0u) { return; }
+    advance_clock(t, true);
+}
+
+@compute @workgroup_size(256)
+fn finish_step(@builtin(local_invocation_index) t: u32) {
+    fold(t);
+    if (t != 0u) { return; }
+    advance_clock(t, false);
 }

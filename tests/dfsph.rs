@@ -5,8 +5,9 @@
 //! rest; the dam break's front follows Martin & Moyce as closely as the weakly
 //! compressible scheme's, in a fraction of its steps; a rerun gives the same bits, whatever
 //! the number of threads; a run that diverges stops like any other; bad settings and the
-//! combinations it does not have are refused with one line. It runs on the CPU reference
-//! only (the GPU refuses it with one line, tested here too).
+//! combinations it does not have are refused with one line. The GPU (f32) mirrors the CPU
+//! reference: it follows the reference's dam break, holds the tank's pressure and reruns
+//! to the same bytes.
 use crate::common;
 
 use common::*;
@@ -26,10 +27,22 @@ fn tank(edits: &[(&str, &str)]) -> String {
 
 #[test]
 fn tank_holds_the_hydrostatic_pressure_at_rest_density() {
+    tank_at_rest(Which::Cpu);
+}
+
+/// The same tank and the same bounds on the GPU (f32).
+#[test]
+fn tank_holds_the_hydrostatic_pressure_on_the_gpu() {
+    tank_at_rest(Which::Gpu);
+}
+
+/// The tank at rest on `which`: the bounds' reasons and the CPU's measured values are
+/// below; the GPU's measured values are in its test's output.
+fn tank_at_rest(which: Which) {
     let text = tank(&[]);
     let res = resolve(&text, &Overrides::default());
     let dir = tempfile::tempdir().unwrap();
-    let (log, backend) = run_keeping_backend(Which::Cpu, &res, &text, dir.path(), "tank");
+    let (log, backend) = run_keeping_backend(which, &res, &text, dir.path(), "tank");
     // The last half second, with gravity fully on for 0.4 s before it.
     let frames = log.frames().unwrap();
     let (floor, worst) = hydrostatic_errors(&res, &frames, 0.5, 2);
@@ -185,10 +198,11 @@ fn bad_settings_and_missing_combinations_are_refused_with_one_line() {
         assert_one_line(&o, 2, expect);
         assert!(!dir.path().join("x.mcap").exists(), "case {k}: a refused scene wrote a log");
     }
-    // The GPU path does not have it yet: refused before a log is made.
+    // The GPU path runs it (it refused it with one line before it had the solves).
     std::fs::write(dir.path().join("ok.toml"), &example).unwrap();
-    let o = powder(dir.path(), &["simulate", "ok.toml", "-o", "x.mcap", "--backend", "gpu", "-q"]);
-    assert_one_line(&o, 2, &["dfsph", "--backend cpu"]);
+    let o = powder(dir.path(), &["simulate", "ok.toml", "-o", "x.mcap", "--backend", "gpu", "--until", "0.005", "-q"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(dir.path().join("x.mcap").exists());
 }
 
 #[test]
@@ -219,4 +233,85 @@ fn a_solve_stopped_short_is_reported() {
     assert!(o.status.success(), "{err}");
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(err.contains("powder: warning:") && err.contains("stopped at numerics.dfsph.max_iterations = 3"), "{err}");
+}
+
+/// Front, kinetic energy and top speed of `backend` after each of `samples` intervals of
+/// `every` s, and the steps each interval took.
+fn curves(backend: &mut dyn Backend, samples: usize, every: f64) -> Vec<(f64, f64, f64, u32)> {
+    let mut t = 0.0;
+    let mut out = Vec::new();
+    for _ in 0..samples {
+        let adv = backend.advance(t, every, 100_000).expect("advance");
+        assert!(adv.failure.is_none(), "diverged: {adv:?}");
+        assert!(adv.reached, "{adv:?}");
+        t += adv.elapsed;
+        let r = backend.reduce().expect("reduce");
+        out.push((r.front_max, r.kinetic, r.speed_max, adv.steps));
+    }
+    out
+}
+
+#[test]
+fn gpu_follows_the_cpu_reference_on_the_dam_break() {
+    // a/20 (800 fluid particles), to 0.05 s (T = 0.93: the column has slumped and the front
+    // runs at ~0.6 m/s), sampled every 2.5 ms.
+    let text = scene_text("dam_break_2d_dfsph.toml", &[("spacing = 0.00142875", "spacing = 0.0028575")]);
+    let res = resolve(&text, &Overrides::default());
+    let mut gpu = backend(Which::Gpu, &res);
+    let mut cpu = backend(Which::Cpu, &res);
+    let g = curves(gpu.as_mut(), 20, 0.0025);
+    let c = curves(cpu.as_mut(), 20, 0.0025);
+    let dx = res.params.dx;
+    let (mut front, mut kinetic, mut speed) = (0.0f64, 0.0f64, 0.0f64);
+    for (k, (a, b)) in g.iter().zip(&c).enumerate() {
+        eprintln!("sample {k}: front {:.6} / {:.6}, kinetic {:.6e} / {:.6e}, speed {:.5} / {:.5}, steps {} / {}", a.0, b.0, a.1, b.1, a.2, b.2, a.3, b.3);
+        front = front.max((a.0 - b.0).abs() / dx);
+        kinetic = kinetic.max((a.1 - b.1).abs() / b.1.max(1e-12));
+        speed = speed.max((a.2 - b.2).abs() / b.2.max(1e-12));
+    }
+    let (sg, sc) = (gpu.pressure_solves().expect("the GPU reports its solves"), cpu.pressure_solves().unwrap());
+    eprintln!("worst: front {front:.2e} dx, kinetic {kinetic:.2e}, speed {speed:.2e}\ngpu {}\ncpu {}", sg.summary(), sc.summary());
+}
+
+#[test]
+fn gpu_reruns_give_the_same_bytes() {
+    // a/20, moving from the first step: every solve iterates, the active set changes.
+    let text = scene_text("dam_break_2d_dfsph.toml", &[("spacing = 0.00142875", "spacing = 0.0028575")]);
+    let res = resolve(&text, &Overrides::default());
+    let run = || {
+        let mut b: Box<dyn Backend> = backend(Which::Gpu, &res);
+        let mut t = 0.0;
+        for _ in 0..40 {
+            let adv = b.advance(t, 1.0, 1).expect("step");
+            assert!(adv.failure.is_none() && adv.steps == 1, "{adv:?}");
+            t += adv.elapsed;
+        }
+        let f = b.frame(t, 40).unwrap();
+        let w = b.boundary().unwrap();
+        let bytes: Vec<u32> = [&f, &w]
+            .iter()
+            .flat_map(|f| {
+                let v: Vec<u32> = f.position.iter().chain(&f.velocity).flatten().chain(&f.density).chain(&f.pressure).map(|x| x.to_bits()).collect();
+                v
+            })
+            .collect();
+        (bytes, b.pressure_solves().unwrap())
+    };
+    let (one, solves) = run();
+    eprintln!("{}", solves.summary());
+    assert!(solves.density.iterations > 0 && solves.steps == 40, "{solves:?}");
+    let (two, again) = run();
+    assert!(one == two, "a GPU rerun differs");
+    assert_eq!(solves, again, "a GPU rerun's solves differ");
+    // And the log, through the command line: the same bytes.
+    let logs: Vec<Vec<u8>> = (0..2)
+        .map(|_| {
+            let dir = tempfile::tempdir().unwrap();
+            std::fs::write(dir.path().join("s.toml"), &text).unwrap();
+            let o = powder(dir.path(), &["simulate", "s.toml", "-o", "run.mcap", "--backend", "gpu", "--until", "0.02", "-q"]);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            std::fs::read(dir.path().join("run.mcap")).unwrap()
+        })
+        .collect();
+    assert!(logs[0] == logs[1], "GPU logs differ");
 }

@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use std::mem::{offset_of, size_of};
 
 use powder::scene::KernelKind;
-use powder::solver::gpu::params::{GpuClock, GpuParams, GpuPartial, RadixParams};
+use powder::solver::gpu::params::{GpuClock, GpuParams, GpuPartial, GpuSolve, RadixParams};
 use powder::solver::gpu::shaders::{KERNELS, assemble, pass_names};
 use wgpu::naga;
 
@@ -138,7 +138,8 @@ fn sph_params_match_gpu_params() {
         support2, gravity_ramp, pressure_scale, two_phase, rho_plus, rho_minus, mu_plus, mu_minus,
         kappa, coupling_coef, loglap_coef, c_max, core_phi, cloud_phi, floor, lap_scale, mix_coef,
         max_speed_scales, friction, conservative, riemann, shifting, inv_w_dx, shift_scale, shift_cap, per_phase, reference_density, turbulent_drag, continuity,
-        diffusion_coef, hydrostatic_coef, _pad3, _pad4,
+        diffusion_coef, hydrostatic_coef, dfsph, dfsph_cfl_dx, dfsph_rest_dt, dfsph_factor_floor,
+        dfsph_density_error, dfsph_divergence_error, dfsph_max_iterations, dfsph_surface_sigma, _pad3, _pad4,
     });
     assert_same_layout("Params", wgsl_layout(&pass_module(KernelKind::WendlandC2, "density"), "Params"), rust);
 }
@@ -159,6 +160,12 @@ fn partial_matches_gpu_partial() {
         bad_code, internal, _pad1,
     });
     assert_same_layout("Partial", wgsl_layout(&pass_module(KernelKind::WendlandC2, "reduce_partials"), "Partial"), rust);
+}
+
+#[test]
+fn solve_matches_gpu_solve() {
+    let rust = rust_layout!(GpuSolve { kind, tolerance, budget, iterations, total, done, changed, passes, error, rz, step, beta });
+    assert_same_layout("Solve", wgsl_layout(&pass_module(KernelKind::WendlandC2, "dfsph_solve"), "Solve"), rust);
 }
 
 #[test]

@@ -70,6 +70,14 @@ struct Params {
     continuity: u32,  // 1: the density rides in vel.w, integrated by continuity.wgsl
     diffusion_coef: f32, // its density diffusion delta h c0
     hydrostatic_coef: f32, // rho0 / c0^2: the hydrostatic density gradient per unit of g . dx
+    dfsph: u32,       // 1: the divergence-free formulation (forces.wgsl leaves the pressure to its solves)
+    dfsph_cfl_dx: f32, // its step limit cfl dx / max |v| (reduce_finish.wgsl, dfsph_dt)
+    dfsph_rest_dt: f32, // its step at rest, cfl h / c0
+    dfsph_factor_floor: f32, // 1e-12 m^2 / h^(2 dims + 2): below it alpha = 0 (dfsph_factor.wgsl)
+    dfsph_density_error: f32, // the solves' tolerances and iteration limit ([numerics.dfsph])
+    dfsph_divergence_error: f32,
+    dfsph_max_iterations: u32,
+    dfsph_surface_sigma: f32, // SURFACE rho0 / m: a number density below it is a free surface
     _pad3: u32,       // to a multiple of 16 bytes
     _pad4: u32,
 }

@@ -179,7 +179,8 @@ pub enum Formulation {
     /// keeps the density at rest (to `[numerics.dfsph] density_error`) and, after the
     /// drift, for the one that makes the velocity field divergence-free (to
     /// `divergence_error`), by conjugate gradients; the step follows the flow speed, not a
-    /// sound speed (`src/solver/cpu/dfsph.rs`). CPU reference only, one phase.
+    /// sound speed (`src/solver/cpu/dfsph.rs`, mirrored on the GPU by
+    /// `src/solver/gpu/dfsph.rs`). One phase.
     Dfsph,
 }
 

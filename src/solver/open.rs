@@ -78,18 +78,10 @@ pub fn select(kind: BackendKind, plan: &Plan, formulation: Formulation) -> Resul
                 "formulation \"thesis\" (the seed's algorithm, kept for comparison) runs on the CPU only; add --backend cpu",
             ));
         }
-        BackendKind::Gpu if formulation == Formulation::Dfsph => {
-            return Err(Error::input(
-                "formulation \"dfsph\" (the divergence-free solve) runs on the CPU reference only so far; add --backend cpu",
-            ));
-        }
         BackendKind::Gpu => (Some(GpuContext::new()?), None),
         BackendKind::Cpu => (None, None),
         BackendKind::Auto if thesis => {
             (None, Some("the thesis formulation runs on the CPU reference only".to_string()))
-        }
-        BackendKind::Auto if formulation == Formulation::Dfsph => {
-            (None, Some("the dfsph formulation runs on the CPU reference only so far".to_string()))
         }
         BackendKind::Auto => match GpuContext::new() {
             Ok(ctx) if software_rasteriser(&ctx.adapter_info.name, ctx.adapter_info.device_type) => (

@@ -1,5 +1,6 @@
 //! The GPU solver: wgpu compute pipelines, one WGSL file per pass under `shaders/`.
 
+pub mod dfsph;
 pub mod params;
 pub mod shaders;
 pub mod solver;

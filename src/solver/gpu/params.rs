@@ -85,6 +85,23 @@ pub struct GpuParams {
     pub continuity: u32,
     pub diffusion_coef: f32,
     pub hydrostatic_coef: f32,
+    /// 1: the divergence-free formulation (`formulation = "dfsph"`; the GPU mirror of
+    /// `src/solver/cpu/dfsph.rs`): the force pass then leaves the pressure out, which the
+    /// solves apply. Its step limit cfl dx and at-rest step cfl h / c0 ([`dfsph_dt`]),
+    /// the factor's floor 1e-12 m^2 / h^(2 dims + 2) ([`dfsph_factor`]), the solves'
+    /// tolerances and iteration limit (`[numerics.dfsph]`).
+    ///
+    /// [`dfsph_dt`]: crate::solver::cpu::dfsph::dfsph_dt
+    /// [`dfsph_factor`]: crate::solver::cpu::dfsph::dfsph_factor
+    pub dfsph: u32,
+    pub dfsph_cfl_dx: f32,
+    pub dfsph_rest_dt: f32,
+    pub dfsph_factor_floor: f32,
+    pub dfsph_density_error: f32,
+    pub dfsph_divergence_error: f32,
+    pub dfsph_max_iterations: u32,
+    /// SURFACE rho0 / m: the number density below which a particle is on a free surface.
+    pub dfsph_surface_sigma: f32,
     /// The block's size to a multiple of 16 bytes, as WGSL rounds a uniform struct.
     pub _pad3: u32,
     pub _pad4: u32,
@@ -114,6 +131,8 @@ impl GpuParams {
         let m = p.mixture.as_ref();
         let f_l = p.laplacian_factor;
         let mf = |f: &dyn Fn(&crate::model::MixtureParams) -> f64| m.map_or(0.0, f) as f32;
+        let df = p.dfsph;
+        let dfs = df.unwrap_or_default();
         GpuParams {
             n_fluid,
             n_wall,
@@ -177,6 +196,14 @@ impl GpuParams {
             continuity: p.continuity as u32,
             diffusion_coef: (p.density_diffusion * p.h * p.c0) as f32,
             hydrostatic_coef: (p.rho0 / (p.c0 * p.c0)) as f32,
+            dfsph: df.is_some() as u32,
+            dfsph_cfl_dx: (dfs.cfl * p.dx) as f32,
+            dfsph_rest_dt: (dfs.cfl * p.h / p.c0) as f32,
+            dfsph_factor_floor: (1.0e-12 * p.mass * p.mass / p.h.powi(2 * p.dimensions as i32 + 2)) as f32,
+            dfsph_density_error: dfs.density_error as f32,
+            dfsph_divergence_error: dfs.divergence_error as f32,
+            dfsph_max_iterations: dfs.max_iterations,
+            dfsph_surface_sigma: (crate::solver::cpu::dfsph::SURFACE * p.rho0 / p.mass) as f32,
             _pad3: 0,
             _pad4: 0,
         }
@@ -201,6 +228,32 @@ pub struct GpuClock {
     pub speed_max: f32,
     pub _pad1: u32,
     pub _pad2: u32,
+}
+
+/// The state of one divergence-free pressure solve, `struct Solve` in
+/// `shaders/dfsph_solve.wgsl` (the GPU mirror of `dfsph::solve` and its conjugate
+/// gradients): kept on the GPU, which computes the scalars; the host reads it to know when
+/// the iterations and the active set's passes are done.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuSolve {
+    /// 0: the density solve, 1: the divergence solve.
+    pub kind: u32,
+    pub tolerance: f32,
+    /// This pass's iteration limit, its iterations, every pass's.
+    pub budget: u32,
+    pub iterations: u32,
+    pub total: u32,
+    /// 1: this pass's conjugate gradients stopped.
+    pub done: u32,
+    /// The active set's last pass changed it (1), and the passes so far.
+    pub changed: u32,
+    pub passes: u32,
+    /// The mean error left (relative), r.z, the step and beta of the iteration.
+    pub error: f32,
+    pub rz: f32,
+    pub step: f32,
+    pub beta: f32,
 }
 
 /// The reduction record, `struct Partial` in `shaders/shared/reduction.wgsl`.

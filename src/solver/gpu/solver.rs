@@ -5,7 +5,8 @@
 //! reduction, so nothing is read back until the batch ends (then only the 48-byte clock).
 
 use crate::device::{GpuContext, dispatch_1d, grid_1d};
-use super::params::{GpuClock, GpuParams, GpuPartial};
+use super::dfsph::{DfsphGpu, Shared};
+use super::params::{GpuClock, GpuParams, GpuPartial, GpuSolve};
 use super::shaders::assemble;
 use super::sort::RadixSorter;
 use crate::model::Params;
@@ -19,11 +20,11 @@ const WG: u32 = 64;
 const RG: u32 = 256;
 
 /// One compute pass: pipeline, bind group and how many items it covers.
-struct Pass {
-    pipeline: wgpu::ComputePipeline,
-    bind: wgpu::BindGroup,
-    items: u32,
-    workgroup: u32,
+pub struct Pass {
+    pub pipeline: wgpu::ComputePipeline,
+    pub bind: wgpu::BindGroup,
+    pub items: u32,
+    pub workgroup: u32,
 }
 
 impl Pass {
@@ -99,6 +100,9 @@ pub struct GpuSolver {
     reduce_partials: Pass,
     finish_step: Pass,
     finish_diag: Pass,
+    /// The divergence-free formulation's passes and state (`formulation = "dfsph"`; None
+    /// otherwise).
+    dfsph: Option<DfsphGpu>,
 }
 
 fn v4(x: [f64; 3]) -> [f32; 4] {
@@ -293,6 +297,29 @@ impl GpuSolver {
         let finish_step = make("reduce_finish", "finish_step", &[(0, u), (1, &partials), (2, &result), (3, &clock)], 1, RG)?;
         let finish_diag = make("reduce_finish", "finish_diag", &[(0, u), (1, &partials), (2, &result)], 1, RG)?;
 
+        let dfsph = match params.dfsph {
+            Some(_) => Some(DfsphGpu::new(
+                &ctx,
+                &params,
+                n,
+                &Shared {
+                    uniform: u,
+                    pos: &pos,
+                    vel: &vel,
+                    acc: &acc,
+                    dens: &dens,
+                    cells: &cells,
+                    wall_pos: &wall_pos,
+                    wall_cells: &wall_cells,
+                    clock: &clock,
+                    partials: &partials,
+                    result: &result,
+                    permutation: sorter.permutation(),
+                },
+            )?),
+            None => None,
+        };
+
         if let Some(e) = ctx.take_error() {
             return Err(Error::Internal(format!("GPU setup failed: {e}")));
         }
@@ -332,9 +359,15 @@ impl GpuSolver {
             reduce_partials,
             finish_step,
             finish_diag,
+            dfsph,
         };
         let mut enc = solver.encoder();
-        solver.encode_evaluate(&mut enc, &mut None);
+        if solver.dfsph.is_some() {
+            // No divergence solve before the first step: nothing has moved.
+            solver.encode_evaluate_dfsph(&mut enc, false)?;
+        } else {
+            solver.encode_evaluate(&mut enc, &mut None);
+        }
         solver.submit(enc)?;
         Ok(solver)
     }
@@ -425,6 +458,78 @@ impl GpuSolver {
             passes.push(("basal_friction", p));
         }
         self.record(enc, &passes, timer);
+    }
+
+    /// The divergence-free formulation's evaluate (CpuSolver::evaluate with `dfsph`): sort
+    /// (the kept pressures too), density, factors, the divergence solve (`divergence`:
+    /// not before the first step), the step's pressure for the record and the walls, wall
+    /// pressure, every other force and the walls' hydrostatic rise. Returns what the
+    /// divergence solve did.
+    fn encode_evaluate_dfsph(&self, enc: &mut wgpu::CommandEncoder, divergence: bool) -> Result<Option<GpuSolve>> {
+        let df = self.dfsph.as_ref().expect("dfsph passes");
+        self.record(enc, &[("cell_keys", &self.cell_keys)], &mut None);
+        self.sorter.encode_timed(enc, None);
+        self.record(enc, &[("reorder", &self.reorder), ("reorder_pressures", df.entry("reorder_pressures"))], &mut None);
+        enc.copy_buffer_to_buffer(&self.pos_tmp, 0, &self.pos, 0, self.pos.size());
+        enc.copy_buffer_to_buffer(&self.vel_tmp, 0, &self.vel, 0, self.vel.size());
+        enc.copy_buffer_to_buffer(&self.ids_tmp, 0, &self.ids, 0, self.ids.size());
+        enc.copy_buffer_to_buffer(&df.pressures_sorted, 0, &df.pressures, 0, df.pressures.size());
+        enc.clear_buffer(&self.cells, 0, None);
+        self.record(enc, &[("cell_ranges", &self.cell_ranges), ("density", &self.density), ("dfsph_factor", &df.factor)], &mut None);
+        let solved = if divergence { Some(self.encode_dfsph_solve(enc, false)?) } else { None };
+        self.record(
+            enc,
+            &[
+                ("record_pressure", df.entry("record_pressure")),
+                ("wall_pressure", &self.wall_pressure),
+                ("forces", &self.forces),
+                ("wall_rise", &df.wall_rise),
+            ],
+            &mut None,
+        );
+        Ok(solved)
+    }
+
+    /// One pressure solve of the divergence-free formulation (DfsphGpu::encode_solve),
+    /// submitting `enc` where the host reads the solve record.
+    fn encode_dfsph_solve(&self, enc: &mut wgpu::CommandEncoder, density: bool) -> Result<GpuSolve> {
+        let df = self.dfsph.as_ref().expect("dfsph passes");
+        let record = |enc: &mut wgpu::CommandEncoder, passes: &[(&'static str, &Pass)]| self.record(enc, passes, &mut None);
+        let mut flush = |enc: &mut wgpu::CommandEncoder| -> Result<GpuSolve> {
+            let full = std::mem::replace(enc, self.encoder());
+            self.submit(full)?;
+            Ok(self.ctx.read_buffer::<GpuSolve>(df.state(), 0, 1)?[0])
+        };
+        df.encode_solve(enc, density, &record, &mut flush)
+    }
+
+    /// `max_steps` divergence-free steps (CpuSolver::step_dfsph), each submitted on its
+    /// own: dt from the flow (on the GPU; the host reads the clock to stop at the sample
+    /// time or a failure) -> v* = v + dt a -> density solve -> drift -> evaluate.
+    fn advance_dfsph(&mut self, max_steps: u32) -> Result<()> {
+        for _ in 0..max_steps {
+            let df = self.dfsph.as_ref().expect("dfsph passes");
+            let mut enc = self.encoder();
+            self.record(&mut enc, &[("reduce_partials", &self.reduce_partials), ("finish_step", &df.finish_step)], &mut None);
+            self.submit(enc)?;
+            let c: GpuClock = self.ctx.read_buffer::<GpuClock>(&self.clock, 0, 1)?[0];
+            if c.fail_code != 0 || c.dt <= 0.0 {
+                break;
+            }
+            let mut enc = self.encoder();
+            self.record(&mut enc, &[("predict", &df.predict)], &mut None);
+            let density = self.encode_dfsph_solve(&mut enc, true)?;
+            self.record(&mut enc, &[("drift", &df.drift)], &mut None);
+            let divergence = self.encode_evaluate_dfsph(&mut enc, true)?;
+            self.submit(enc)?;
+            let df = self.dfsph.as_mut().expect("dfsph passes");
+            df.solves.density.add(density.total, density.error as f64);
+            df.solves.steps += 1;
+            if let Some(d) = divergence {
+                df.solves.divergence.add(d.total, d.error as f64);
+            }
+        }
+        Ok(())
     }
 
     /// One kick-drift-kick step, dt chosen on the GPU (CpuSolver::step).
@@ -562,11 +667,15 @@ impl Backend for GpuSolver {
     fn advance(&mut self, t: f64, remaining: f64, max_steps: u32) -> Result<Advance> {
         let start = GpuClock { remaining: remaining as f32, t0: t as f32, ..Default::default() };
         self.ctx.queue.write_buffer(&self.clock, 0, bytemuck::bytes_of(&start));
-        let mut enc = self.encoder();
-        for _ in 0..max_steps {
-            self.encode_step(&mut enc, &mut None);
+        if self.dfsph.is_some() {
+            self.advance_dfsph(max_steps)?;
+        } else {
+            let mut enc = self.encoder();
+            for _ in 0..max_steps {
+                self.encode_step(&mut enc, &mut None);
+            }
+            self.submit(enc)?;
         }
-        self.submit(enc)?;
         let c: GpuClock = self.ctx.read_buffer::<GpuClock>(&self.clock, 0, 1)?[0];
         let failure = FailureCause::from_code(c.fail_code).map(|cause| Failure {
             particle: c.fail_id,
@@ -583,7 +692,16 @@ impl Backend for GpuSolver {
     }
 
     fn profile(&mut self, t: f64, steps: u32) -> Result<Option<PassCosts>> {
+        if self.dfsph.is_some() {
+            // The solves submit as they go (their iterations are counted on the GPU):
+            // not timed per pass yet.
+            return Ok(None);
+        }
         self.profile_passes(t, steps)
+    }
+
+    fn pressure_solves(&self) -> Option<crate::solver::PressureSolves> {
+        self.dfsph.as_ref().map(|df| df.solves)
     }
 
     fn reduce(&mut self) -> Result<Reduction> {
