@@ -30,7 +30,10 @@ fn tank_holds_the_hydrostatic_pressure_at_rest_density() {
     tank_at_rest(Which::Cpu);
 }
 
-/// The same tank and the same bounds on the GPU (f32).
+/// The same tank and the same bounds on the GPU (f32). Measured on lavapipe: the floor
+/// -0.65 % (the CPU +0.92 %; the odd-even mode near the floor is where f32 and f64 part
+/// most), the worst layer pair 1.5 %, the worst layer 1.9 %, mean compression 1.8e-4,
+/// kinetic energy at 1 s 1.5e-4 M g H, 27.5 density iterations per step over 385 steps.
 #[test]
 fn tank_holds_the_hydrostatic_pressure_on_the_gpu() {
     tank_at_rest(Which::Gpu);
@@ -271,6 +274,26 @@ fn gpu_follows_the_cpu_reference_on_the_dam_break() {
     }
     let (sg, sc) = (gpu.pressure_solves().expect("the GPU reports its solves"), cpu.pressure_solves().unwrap());
     eprintln!("worst: front {front:.2e} dx, kinetic {kinetic:.2e}, speed {speed:.2e}\ngpu {}\ncpu {}", sg.summary(), sc.summary());
+    // Tolerances. The two do not differ by f32 rounding alone: each solve stops once its
+    // mean error is under 1e-4, and the f32 error crosses that line at another iteration
+    // than the f64 one (measured on lavapipe: 15.3 density iterations per step against
+    // 17.1), so the pressures differ by up to the tolerance, a velocity change of order
+    // 1e-4 dx / dt per step. Measured: the front within 3.7e-2 dx, the kinetic energy
+    // within 3.0e-3 (2.99e-3 after the first step, where it is smallest), the top speed
+    // (one particle's, the most sensitive) within 1.1e-2, the same 31 steps. The bounds
+    // sit three times above; a wrong term or a missed wall gives more than a dx and
+    // 10 % (the Akinci wall's tank moved with 2 times the energy, module doc of dfsph.rs).
+    assert!(front < 0.15, "fronts differ by {front:.2e} dx");
+    assert!(kinetic < 1.0e-2, "kinetic energies differ by {kinetic:.2e}");
+    assert!(speed < 3.5e-2, "top speeds differ by {speed:.2e}");
+    let steps = |v: &[(f64, f64, f64, u32)]| v.iter().map(|s| s.3).sum::<u32>();
+    assert!(steps(&g).abs_diff(steps(&c)) <= 1, "steps {} vs {}", steps(&g), steps(&c));
+    // The same algorithm: about the same iterations (measured 0.89 times the CPU's), and
+    // the tallies count every step.
+    let ratio = sg.density.iterations as f64 / sc.density.iterations as f64;
+    assert!((0.7..1.4).contains(&ratio), "GPU density iterations {} vs CPU {}", sg.density.iterations, sc.density.iterations);
+    assert_eq!(sg.steps, steps(&g) as u64);
+    assert!(sg.density.unconverged <= sc.density.unconverged + 2, "{sg:?} vs {sc:?}");
 }
 
 #[test]
