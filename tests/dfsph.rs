@@ -262,6 +262,12 @@ fn gpu_follows_the_cpu_reference_on_the_dam_break() {
     let res = resolve(&text, &Overrides::default());
     let mut gpu = backend(Which::Gpu, &res);
     let mut cpu = backend(Which::Cpu, &res);
+    // The GPU's memory estimate counts the solves' arrays (the bounds of
+    // tests/reliability.rs).
+    let plan = powder::scene::resolve::plan(&res.scene, &Overrides::default()).unwrap();
+    let (est, real) = (powder::solver::gpu::GpuSolver::estimate_bytes(&plan) as f64, gpu.memory_bytes() as f64);
+    eprintln!("GPU estimate {est} vs {real} bytes ({:.2}x)", est / real);
+    assert!(est >= 0.8 * real && est <= 2.5 * real, "GPU estimate {est} vs {real} bytes");
     let g = curves(gpu.as_mut(), 20, 0.0025);
     let c = curves(cpu.as_mut(), 20, 0.0025);
     let dx = res.params.dx;

@@ -188,8 +188,9 @@ fn dam_break(size: Size, backends: &[BackendKind]) -> Vec<Case> {
             None,
         ),
         ("thesis", |s| s.numerics.formulation = Formulation::Thesis, Some(BackendKind::Cpu)),
-        // The divergence-free solve (CPU reference only so far): incompressible, a step
-        // from the flow speed; it has no dissipation to scale with a sound speed.
+        // The divergence-free solve: incompressible, a step from the flow speed; it has no
+        // dissipation to scale with a sound speed. Run on the CPU reference, as the study
+        // has it (the GPU mirror, src/solver/gpu/dfsph.rs, is tested in tests/dfsph.rs).
         (
             "dfsph",
             |s| {

@@ -42,7 +42,7 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "SECONDS")]
     pub frame_every: Option<f64>,
     /// Discretisation (overrides numerics.formulation): this project's weakly compressible
-    /// one, the divergence-free solve `dfsph` (CPU only so far), or the seed thesis's
+    /// one, the divergence-free solve `dfsph`, or the seed thesis's
     /// algorithm for comparison (CPU only).
     #[arg(long, value_enum)]
     pub formulation: Option<crate::scene::Formulation>,

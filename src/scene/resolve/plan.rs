@@ -19,6 +19,9 @@ pub struct Plan {
     pub support_over_dx: f64,
     /// Particle shifting is on (two more vectors per fluid particle).
     pub shifting: bool,
+    /// The divergence-free formulation (its solves' arrays: on the GPU 80 bytes more per
+    /// fluid particle).
+    pub dfsph: bool,
 }
 
 impl Plan {
@@ -99,7 +102,8 @@ pub(super) fn plan_of(scene: &Scene, lat: &Lattice) -> Plan {
     };
     let wall = padded - inside + planes + terrain;
     let shifting = scene.numerics.shifting != crate::scene::Shifting::None;
-    Plan { dx, fluid, wall, cells: lat.grid.cell_count(), support_over_dx: lat.kernel.support() / dx, shifting }
+    let dfsph = scene.numerics.formulation == crate::scene::Formulation::Dfsph;
+    Plan { dx, fluid, wall, cells: lat.grid.cell_count(), support_over_dx: lat.kernel.support() / dx, shifting, dfsph }
 }
 
 /// The smallest y component of the terrain's surface normal over its cell centres (over

@@ -595,10 +595,14 @@ impl GpuSolver {
     /// radix sort) and the mixture's alpha; per wall particle a position, a 32-byte state
     /// and a key; two u32 per grid cell for fluid and walls each; plus the frame read-back
     /// (48 bytes per fluid particle), and with particle shifting two more vectors per fluid
-    /// particle. Checked against `memory_bytes` in tests/reliability.rs.
+    /// particle. The divergence-free formulation adds eight f32 (factor, rate, residual,
+    /// preconditioned, direction, image, pressure, set), two vectors (push, start
+    /// velocity) and two pairs (kept pressures, their gather) per fluid particle. Checked
+    /// against `memory_bytes` in tests/reliability.rs.
     pub fn estimate_bytes(plan: &crate::scene::resolve::Plan) -> u64 {
         let shift = if plan.shifting { 32 } else { 0 };
-        plan.fluid * (6 * 16 + 6 * 4 + 48 + shift) + plan.wall * (16 + 32 + 4) + plan.cells * 16
+        let dfsph = if plan.dfsph { 8 * 4 + 2 * 16 + 2 * 8 } else { 0 };
+        plan.fluid * (6 * 16 + 6 * 4 + 48 + shift + dfsph) + plan.wall * (16 + 32 + 4) + plan.cells * 16
     }
 
     /// Refuses up front, before any particle is placed, a scene whose largest buffer exceeds

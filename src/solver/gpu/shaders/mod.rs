@@ -16,7 +16,7 @@
 //!
 //! # The neighbour walk
 //!
-//! Eight passes sum over the neighbours of a particle. WGSL has no closures or generics, so
+//! Thirteen passes sum over the neighbours of a particle. WGSL has no closures or generics, so
 //! the walk cannot be a function taking the pair term; a textual template expanded around a
 //! pair-term function would hide each pass's accumulators behind a generated signature. The
 //! walk is instead a handful of functions in `shared/grid.wgsl`, `shared/fluid_cells.wgsl`
