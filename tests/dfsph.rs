@@ -211,31 +211,36 @@ fn bad_settings_and_missing_combinations_are_refused_with_one_line() {
 #[test]
 fn a_run_that_diverges_stops_with_its_own_advice_and_a_readable_log() {
     // Half a metre per second is exceeded at about T = 0.5 of the collapse: the guard
-    // every formulation has (numerics.max_speed) trips.
-    let dir = tempfile::tempdir().unwrap();
-    let text = scene_text("dam_break_2d_dfsph.toml", &[("spacing = 0.00142875", "spacing = 0.0028575"), ("formulation = \"dfsph\"", "formulation = \"dfsph\"\nmax_speed = 0.5")]);
-    std::fs::write(dir.path().join("s.toml"), text).unwrap();
-    let o = powder(dir.path(), &["simulate", "s.toml", "-o", "s.mcap", "--backend", "cpu", "-q"]);
-    assert_one_line(&o, 1, &["diverged at step", "numerics.max_speed", "numerics.dfsph.cfl (now 0.4)"]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!err.contains("sound_speed_factor") && !err.contains("artificial_viscosity"), "advice for another formulation: {err}");
-    let log = powder::record::LogReader::open(&dir.path().join("s.mcap")).unwrap();
-    assert_eq!(log.metadata("powder.outcome").unwrap()["status"], "diverged");
-    assert!(!log.diagnostics().unwrap().is_empty());
+    // every formulation has (numerics.max_speed) trips, on either backend.
+    for backend in ["cpu", "gpu"] {
+        let dir = tempfile::tempdir().unwrap();
+        let text = scene_text("dam_break_2d_dfsph.toml", &[("spacing = 0.00142875", "spacing = 0.0028575"), ("formulation = \"dfsph\"", "formulation = \"dfsph\"\nmax_speed = 0.5")]);
+        std::fs::write(dir.path().join("s.toml"), text).unwrap();
+        let o = powder(dir.path(), &["simulate", "s.toml", "-o", "s.mcap", "--backend", backend, "-q"]);
+        assert_one_line(&o, 1, &["diverged at step", "numerics.max_speed", "numerics.dfsph.cfl (now 0.4)"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("sound_speed_factor") && !err.contains("artificial_viscosity"), "{backend}: advice for another formulation: {err}");
+        let log = powder::record::LogReader::open(&dir.path().join("s.mcap")).unwrap();
+        assert_eq!(log.metadata("powder.outcome").unwrap()["status"], "diverged");
+        assert!(!log.diagnostics().unwrap().is_empty());
+    }
 }
 
 #[test]
 fn a_solve_stopped_short_is_reported() {
     // Three iterations cannot bring the collapse's density solves to 1e-4 (measured: 170
-    // of 211 stop short at a/20); the run goes on and says so in one warning line.
-    let dir = tempfile::tempdir().unwrap();
-    let text = scene_text("dam_break_2d_dfsph.toml", &[("spacing = 0.00142875", "spacing = 0.0028575"), ("max_iterations = 100", "max_iterations = 3")]);
-    std::fs::write(dir.path().join("s.toml"), text).unwrap();
-    let o = powder(dir.path(), &["simulate", "s.toml", "-o", "s.mcap", "--backend", "cpu", "--until", "0.05", "-q"]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    assert!(err.contains("powder: warning:") && err.contains("stopped at numerics.dfsph.max_iterations = 3"), "{err}");
+    // of 211 stop short at a/20); the run goes on and says so in one warning line, on
+    // either backend (the GPU counts its solves too).
+    for backend in ["cpu", "gpu"] {
+        let dir = tempfile::tempdir().unwrap();
+        let text = scene_text("dam_break_2d_dfsph.toml", &[("spacing = 0.00142875", "spacing = 0.0028575"), ("max_iterations = 100", "max_iterations = 3")]);
+        std::fs::write(dir.path().join("s.toml"), text).unwrap();
+        let o = powder(dir.path(), &["simulate", "s.toml", "-o", "s.mcap", "--backend", backend, "--until", "0.05", "-q"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{backend}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{backend}: {err}");
+        assert!(err.contains("powder: warning:") && err.contains("stopped at numerics.dfsph.max_iterations = 3"), "{backend}: {err}");
+    }
 }
 
 /// Front, kinetic energy and top speed of `backend` after each of `samples` intervals of
