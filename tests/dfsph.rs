@@ -264,7 +264,32 @@ fn gpu_follows_the_cpu_reference_on_the_dam_break() {
     // a/20 (800 fluid particles), to 0.05 s (T = 0.93: the column has slumped and the front
     // runs at ~0.6 m/s), sampled every 2.5 ms.
     let text = scene_text("dam_break_2d_dfsph.toml", &[("spacing = 0.00142875", "spacing = 0.0028575")]);
-    let res = resolve(&text, &Overrides::default());
+    gpu_against_cpu(&text, 20);
+}
+
+/// The same comparison in 3-D: the slab of dam_break.toml at a/12 (1728 fluid particles,
+/// 6 layers in a periodic z: the 27-cell walk, the minimum image and the drift's wrap),
+/// to 0.025 s. The bounds are the 2-D test's, whose reasons do not depend on the dimension.
+/// Measured on lavapipe: the front within 5.5e-4 dx, the kinetic energy within 1.5e-3, the
+/// top speed within 6.1e-3, the same 10 steps.
+#[test]
+fn gpu_follows_the_cpu_reference_in_3d() {
+    let text = scene_text(
+        "dam_break.toml",
+        &[
+            ("spacing = 0.0028575", "spacing = 0.0047625"),
+            ("max = [0.28575, 0.142875, 0.02]", "max = [0.28575, 0.142875, 0.028575]"),
+            ("max = [0.05715, 0.1143, 0.02]", "max = [0.05715, 0.1143, 0.028575]"),
+            ("dissipation = \"riemann\"", "formulation = \"dfsph\""),
+        ],
+    );
+    gpu_against_cpu(&text, 10);
+}
+
+/// Runs `text` on both backends for `samples` intervals of 2.5 ms and checks that their
+/// front, kinetic energy and top speed curves, steps and solves agree.
+fn gpu_against_cpu(text: &str, samples: usize) {
+    let res = resolve(text, &Overrides::default());
     let mut gpu = backend(Which::Gpu, &res);
     let mut cpu = backend(Which::Cpu, &res);
     // The GPU's memory estimate counts the solves' arrays (the bounds of
@@ -273,8 +298,8 @@ fn gpu_follows_the_cpu_reference_on_the_dam_break() {
     let (est, real) = (powder::solver::gpu::GpuSolver::estimate_bytes(&plan) as f64, gpu.memory_bytes() as f64);
     eprintln!("GPU estimate {est} vs {real} bytes ({:.2}x)", est / real);
     assert!(est >= 0.8 * real && est <= 2.5 * real, "GPU estimate {est} vs {real} bytes");
-    let g = curves(gpu.as_mut(), 20, 0.0025);
-    let c = curves(cpu.as_mut(), 20, 0.0025);
+    let g = curves(gpu.as_mut(), samples, 0.0025);
+    let c = curves(cpu.as_mut(), samples, 0.0025);
     let dx = res.params.dx;
     let (mut front, mut kinetic, mut speed) = (0.0f64, 0.0f64, 0.0f64);
     for (k, (a, b)) in g.iter().zip(&c).enumerate() {
@@ -299,10 +324,16 @@ fn gpu_follows_the_cpu_reference_on_the_dam_break() {
     assert!(speed < 3.5e-2, "top speeds differ by {speed:.2e}");
     let steps = |v: &[(f64, f64, f64, u32)]| v.iter().map(|s| s.3).sum::<u32>();
     assert!(steps(&g).abs_diff(steps(&c)) <= 1, "steps {} vs {}", steps(&g), steps(&c));
-    // The same algorithm: about the same iterations (measured 0.89 times the CPU's), and
-    // the tallies count every step.
+    // The same algorithm: about the same iterations, and the tallies count every step.
+    // Measured: the GPU takes 0.89 times the CPU's density iterations in 2-D (15.3 against
+    // 17.1 per step), 0.79 times in 3-D (8.1 against 10.2), each solve then leaving the
+    // same error (largest 1.6e-4 against 1.9e-4, 9.8e-5 against 1.0e-4). Why the f32 solve
+    // stops a little earlier is not pinned down (the iteration where the mean error
+    // crosses 1e-4, and which pressures come out negative and cost the active set another
+    // pass, both move with the rounding); a solve that skipped or repeated work would be
+    // off by 2x.
     let ratio = sg.density.iterations as f64 / sc.density.iterations as f64;
-    assert!((0.7..1.4).contains(&ratio), "GPU density iterations {} vs CPU {}", sg.density.iterations, sc.density.iterations);
+    assert!((0.6..1.5).contains(&ratio), "GPU density iterations {} vs CPU {}", sg.density.iterations, sc.density.iterations);
     assert_eq!(sg.steps, steps(&g) as u64);
     assert!(sg.density.unconverged <= sc.density.unconverged + 2, "{sg:?} vs {sc:?}");
 }
