@@ -3,6 +3,10 @@
 //! order is the CPU reference's ([`crate::solver::cpu::CpuSolver::step`]). A batch of steps
 //! is recorded into one command buffer: the time step is chosen on the GPU by the
 //! reduction, so nothing is read back until the batch ends (then only the 48-byte clock).
+//! The divergence-free formulation (`dfsph`, [`super::dfsph`]) is the exception: its solves
+//! iterate until their error is small enough, so each step is submitted on its own and the
+//! host reads the clock and the solves' 48-byte record a few times per solve (their
+//! scalars stay on the GPU).
 
 use crate::device::{GpuContext, dispatch_1d, grid_1d};
 use super::dfsph::{DfsphGpu, Shared};
