@@ -12,6 +12,8 @@
 #      (examples/powder_cloud.toml, the mixture) at 1 M, 4 M and 16 M fluid particles, a few
 #      hundred steps each: particle-steps/s, solver bytes per particle, each pass's share of
 #      a step (GPU timestamps);
+#   4b. the 2-D dam break with the incompressible solve (dfsph) at the first size: steps,
+#      wall time, the solves' iterations per step;
 #   5. the largest dam break the adapter takes: from 256 M down, the first size not refused
 #      (a refusal names the buffer and the limit that refuse it).
 #
@@ -103,6 +105,19 @@ print("{}: worst {} at {:.3f} of its band".format(r["result"], c["name"], c["wor
             rm -f "$work/run.mcap"
         done
     done
+
+    echo
+    echo "## 4b. the incompressible solve (numerics.formulation = \"dfsph\")"
+    # The 2-D dam break with the divergence-free solve at the first size, to 0.03 s (T =
+    # 0.56, the column slumping): its steps, wall time and the solves' iterations per step
+    # (the summary lines); its particle-steps/s against the weakly compressible ones of 4.
+    echo
+    # (--quick: 5000 particles, 17 s on lavapipe, where 40 000 take over 200 s.)
+    dfsph_n="${SIZES[0]}"; [ $quick = 1 ] && dfsph_n=5000
+    echo "### dam_break_2d_dfsph, about $dfsph_n fluid particles, to 0.03 s"
+    budgeted 60 "$powder" simulate examples/dam_break_2d_dfsph.toml -o "$work/run.mcap" --force --particles "$dfsph_n" \
+        --until 0.03 --frame-every 0.03 --backend gpu 2>&1
+    rm -f "$work/run.mcap"
 
     echo
     echo "## 5. the largest dam break this adapter takes"

@@ -29,7 +29,7 @@ T = 2.5); with several --n the slab at each resolution, in one run.
 In both modes the row "powder cpu dfsph" is the same scene with powder's divergence-free
 solve at its defaults (numerics.formulation = "dfsph" in place of the dissipation: CFL 0.4
 on the flow speed, density error 0.01 %, divergence error 0.1 % per step), on the CPU
-reference, the only backend it has so far.
+reference (with --gpu also on the GPU path).
 
     LD_PRELOAD=/lib/x86_64-linux-gnu/libGLdispatch.so.0 python3 scripts/peers_splishsplash.py [--n 14 [20 ...]] [--layers 8] [--T 2] [--closed-box]
 
@@ -361,6 +361,8 @@ def main():
             if args.gpu:
                 rows.append(powder_run("gpu", text, dx, until, work, a))
             rows.append(powder_run("cpu", dfsph_text(text), dx, until, work, a, "powder cpu dfsph"))
+            if args.gpu:
+                rows.append(powder_run("gpu", dfsph_text(text), dx, until, work, a, "powder gpu dfsph"))
             rows.append(splishsplash_run(0, n, args.layers, until, work, box))
             rows.append(splishsplash_run(4, n, args.layers, until, work, box))
         if box:
