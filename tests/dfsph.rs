@@ -166,17 +166,6 @@ fn powder(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_powder")).args(args).current_dir(dir).env("SOURCE_DATE_EPOCH", "0").output().expect("powder runs")
 }
 
-/// Exit `code`, one line on stderr containing every `expect`, no panic.
-fn assert_one_line(o: &Output, code: i32, expect: &[&str]) {
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(code), "stderr: {err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "one line expected, got: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-    for e in expect {
-        assert!(err.contains(e), "`{e}` not in: {err}");
-    }
-}
-
 #[test]
 fn bad_settings_and_missing_combinations_are_refused_with_one_line() {
     let dir = tempfile::tempdir().unwrap();
@@ -198,7 +187,7 @@ fn bad_settings_and_missing_combinations_are_refused_with_one_line() {
         let name = format!("bad{k}.toml");
         std::fs::write(dir.path().join(&name), example.replace(from, to)).unwrap();
         let o = powder(dir.path(), &["simulate", &name, "-o", "x.mcap", "--backend", "cpu", "-q"]);
-        assert_one_line(&o, 2, expect);
+        assert_fails(&o, 2, expect);
         assert!(!dir.path().join("x.mcap").exists(), "case {k}: a refused scene wrote a log");
     }
     // The GPU path runs it (it refused it with one line before it had the solves).
@@ -217,7 +206,7 @@ fn a_run_that_diverges_stops_with_its_own_advice_and_a_readable_log() {
         let text = scene_text("dam_break_2d_dfsph.toml", &[("spacing = 0.00142875", "spacing = 0.0028575"), ("formulation = \"dfsph\"", "formulation = \"dfsph\"\nmax_speed = 0.5")]);
         std::fs::write(dir.path().join("s.toml"), text).unwrap();
         let o = powder(dir.path(), &["simulate", "s.toml", "-o", "s.mcap", "--backend", backend, "-q"]);
-        assert_one_line(&o, 1, &["diverged at step", "numerics.max_speed", "numerics.dfsph.cfl (now 0.4)"]);
+        assert_fails(&o, 1, &["diverged at step", "numerics.max_speed", "numerics.dfsph.cfl (now 0.4)"]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!err.contains("sound_speed_factor") && !err.contains("artificial_viscosity"), "{backend}: advice for another formulation: {err}");
         let log = powder::record::LogReader::open(&dir.path().join("s.mcap")).unwrap();

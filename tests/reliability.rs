@@ -29,16 +29,6 @@ fn tiny() -> String {
     repo().join("tests/data/tiny_dam_break.toml").to_string_lossy().into_owned()
 }
 
-/// Exit `code`, one line on stderr containing every `expect`, no panic.
-fn assert_fails(o: &Output, code: i32, expect: &[&str]) {
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(code), "stderr: {err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "one line expected, got: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-    for e in expect {
-        assert!(err.contains(e), "`{e}` not in: {err}");
-    }
-}
 
 #[test]
 fn a_full_disk_fails_before_the_first_step() {

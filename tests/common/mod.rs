@@ -118,3 +118,14 @@ pub fn hydrostatic_errors(res: &Resolved, frames: &[powder::record::ParticleFram
     }
     (floor, worst)
 }
+
+/// Exit `code`, one line on stderr containing every `expect`, no panic.
+pub fn assert_fails(o: &std::process::Output, code: i32, expect: &[&str]) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(code), "stderr: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line expected, got: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for e in expect {
+        assert!(err.contains(e), "`{e}` not in: {err}");
+    }
+}
