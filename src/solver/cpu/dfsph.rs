@@ -298,13 +298,12 @@ fn compression_left(e: &[f64], free: &[bool], inside: &impl Fn(usize) -> bool) -
 }
 
 /// The mean |e| the velocities `vel` leave over the free particles ([`solve`]), into
-/// `scratch.residual`.
+/// `scratch.residual` ([`errors`], zero where the pressure is not free).
 fn error_left(params: &Params, sys: &System, dt: f64, offset: &(impl Fn(usize) -> f64 + Sync), vel: &[[f64; 3]], scratch: &mut Scratch) -> f64 {
     let n = vel.len();
-    let Scratch { residual: r, free, .. } = scratch;
-    density_rate(params, sys, vel, r);
-    r.par_iter_mut().zip(&*free).enumerate().with_min_len(1024).for_each(|(i, (e, &f))| *e = if f { offset(i) + dt * *e / params.rho0 } else { 0.0 });
-    if n == 0 { 0.0 } else { r.iter().map(|e| e.abs()).sum::<f64>() / n as f64 }
+    errors(params, sys, dt, offset, vel, &mut scratch.residual);
+    scratch.residual.par_iter_mut().zip(&scratch.free).with_min_len(1024).for_each(|(e, &f)| if !f { *e = 0.0 });
+    if n == 0 { 0.0 } else { scratch.residual.iter().map(|e| e.abs()).sum::<f64>() / n as f64 }
 }
 
 /// Conjugate gradients, preconditioned with alpha, for the free particles' pressures

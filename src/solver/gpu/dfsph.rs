@@ -125,10 +125,8 @@ impl DfsphGpu {
         let pressures = ctx.storage_buffer_init("dfsph pressures", &vec![[0.0f32; 2]; nn as usize]);
         let pressures_sorted = ctx.storage_buffer("dfsph pressures sorted", nn * 8);
 
-        let make = |name: &str, entry: &str, bindings: &[(u32, &wgpu::Buffer)], items: u32, wg: u32| -> Result<Pass> {
-            let pipeline = ctx.compute_pipeline(name, &assemble(kernel, name)?, entry)?;
-            let bind = ctx.bind_group(&pipeline, bindings);
-            Ok(Pass { pipeline, bind, items, workgroup: wg })
+        let make = |name: &str, entry: &str, bindings: &[(u32, &wgpu::Buffer)], items: u32, wg: u32| {
+            Pass::build(ctx, kernel, (name, entry), bindings, items, wg)
         };
         let u = b.uniform;
         let walk = |field: &'static str, input: &wgpu::Buffer, output: &wgpu::Buffer| {

@@ -32,6 +32,21 @@ pub struct Pass {
 }
 
 impl Pass {
+    /// The pass of shader `name`'s entry point `entry` (assembled for `kernel`) over `items`
+    /// in workgroups of `workgroup`, its buffers bound as `bindings`.
+    pub fn build(
+        ctx: &GpuContext,
+        kernel: Option<crate::model::KernelKind>,
+        (name, entry): (&str, &str),
+        bindings: &[(u32, &wgpu::Buffer)],
+        items: u32,
+        workgroup: u32,
+    ) -> Result<Pass> {
+        let pipeline = ctx.compute_pipeline(name, &assemble(kernel, name)?, entry)?;
+        let bind = ctx.bind_group(&pipeline, bindings);
+        Ok(Pass { pipeline, bind, items, workgroup })
+    }
+
     fn record(&self, cp: &mut wgpu::ComputePass) {
         cp.set_pipeline(&self.pipeline);
         cp.set_bind_group(0, &self.bind, &[]);
@@ -187,10 +202,8 @@ impl GpuSolver {
         // Each pass: its shader (shaders/NAME.wgsl, assembled for the scene's kernel), entry
         // point, buffers by binding number, and the items it covers.
         let kernel = Some(params.kernel);
-        let make = |name: &str, entry: &str, bindings: &[(u32, &wgpu::Buffer)], items: u32, wg: u32| -> Result<Pass> {
-            let pipeline = ctx.compute_pipeline(name, &assemble(kernel, name)?, entry)?;
-            let bind = ctx.bind_group(&pipeline, bindings);
-            Ok(Pass { pipeline, bind, items, workgroup: wg })
+        let make = |name: &str, entry: &str, bindings: &[(u32, &wgpu::Buffer)], items: u32, wg: u32| {
+            Pass::build(&ctx, kernel, (name, entry), bindings, items, wg)
         };
         let u = &uniform;
         let cell_keys = make("cell_keys", "main", &[(0, u), (1, &pos), (2, &keys)], n, WG)?;
@@ -430,7 +443,10 @@ impl GpuSolver {
 
     /// Neighbour search, density, wall pressure and forces (CpuSolver::evaluate), and the
     /// mixture passes the scene asks for.
-    fn encode_evaluate(&self, enc: &mut wgpu::CommandEncoder, timer: &mut Option<&mut Timer>) {
+    /// Cell keys, the radix sort and the reorder of positions, velocities and ids into cell
+    /// order, and the fluid cell table cleared for `cell_ranges`: the start of every
+    /// evaluate.
+    fn encode_sort(&self, enc: &mut wgpu::CommandEncoder, timer: &mut Option<&mut Timer>) {
         self.record(enc, &[("cell_keys", &self.cell_keys)], timer);
         let ts = timer.as_mut().and_then(|t| t.next("radix_sort"));
         self.sorter.encode_timed(enc, ts);
@@ -439,6 +455,10 @@ impl GpuSolver {
         enc.copy_buffer_to_buffer(&self.vel_tmp, 0, &self.vel, 0, self.vel.size());
         enc.copy_buffer_to_buffer(&self.ids_tmp, 0, &self.ids, 0, self.ids.size());
         enc.clear_buffer(&self.cells, 0, None);
+    }
+
+    fn encode_evaluate(&self, enc: &mut wgpu::CommandEncoder, timer: &mut Option<&mut Timer>) {
+        self.encode_sort(enc, timer);
         let mut passes: Vec<(&'static str, &Pass)> = vec![
             ("cell_ranges", &self.cell_ranges),
             ("density", &self.density),
@@ -471,14 +491,9 @@ impl GpuSolver {
     /// divergence solve did.
     fn encode_evaluate_dfsph(&self, enc: &mut wgpu::CommandEncoder, divergence: bool) -> Result<Option<GpuSolve>> {
         let df = self.dfsph.as_ref().expect("dfsph passes");
-        self.record(enc, &[("cell_keys", &self.cell_keys)], &mut None);
-        self.sorter.encode_timed(enc, None);
-        self.record(enc, &[("reorder", &self.reorder), ("reorder_pressures", df.entry("reorder_pressures"))], &mut None);
-        enc.copy_buffer_to_buffer(&self.pos_tmp, 0, &self.pos, 0, self.pos.size());
-        enc.copy_buffer_to_buffer(&self.vel_tmp, 0, &self.vel, 0, self.vel.size());
-        enc.copy_buffer_to_buffer(&self.ids_tmp, 0, &self.ids, 0, self.ids.size());
+        self.encode_sort(enc, &mut None);
+        self.record(enc, &[("reorder_pressures", df.entry("reorder_pressures"))], &mut None);
         enc.copy_buffer_to_buffer(&df.pressures_sorted, 0, &df.pressures, 0, df.pressures.size());
-        enc.clear_buffer(&self.cells, 0, None);
         self.record(enc, &[("cell_ranges", &self.cell_ranges), ("density", &self.density), ("dfsph_factor", &df.factor)], &mut None);
         let solved = if divergence { Some(self.encode_dfsph_solve(enc, false)?) } else { None };
         self.record(
