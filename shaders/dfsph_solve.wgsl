@@ -193,7 +193,8 @@ fn kick(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec
     vel[i] = vec4<f32>(v.xyz - clock.dt * push[i].xyz, v.w);
 }
 
-// The error left at the free particles (0 elsewhere), and its sum |e| (dfsph::error_left).
+// The error left at the free particles (0 elsewhere), and its compression, the sum of
+// max(e, 0) (dfsph::error_left).
 @compute @workgroup_size(256)
 fn masked_errors(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = particle(t, wid, nwg);
@@ -202,7 +203,7 @@ fn masked_errors(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id)
         var e = 0.0;
         if (free_set[i] != 0u) { e = error_of(i); }
         residual[i] = e;
-        v = abs(e);
+        v = max(e, 0.0);
     }
     reduce_block(t, wid, nwg, vec2<f32>(v, 0.0));
 }
@@ -282,7 +283,7 @@ fn update(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: v
         vel[i] = vec4<f32>(u.xyz - clock.dt * a * push[i].xyz, u.w);
         let r = residual[i] - a * image[i];
         residual[i] = r;
-        v = abs(r);
+        v = max(r, 0.0);
     }
     reduce_block(t, wid, nwg, vec2<f32>(v, 0.0));
 }
@@ -315,13 +316,11 @@ fn next_direction(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id
     direction[i] = preconditioned[i] + cg.beta * direction[i];
 }
 
-// The error a particle leaves, per particle of the fluid (dfsph::compression_left): |e|
-// where the pressure is free, the compression max(e, 0) elsewhere inside the fluid,
-// nothing on the surface.
+// The error a particle leaves, per particle of the fluid (dfsph::compression_left): its
+// compression max(e, 0) inside the fluid (the free particles are inside), nothing on the
+// surface.
 fn left(i: u32) -> f32 {
-    let e = residual[i];
-    if (free_set[i] != 0u) { return abs(e); }
-    if (inside(i)) { return max(e, 0.0); }
+    if (inside(i)) { return max(residual[i], 0.0); }
     return 0.0;
 }
 

@@ -102,12 +102,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let dfsph = P.dfsph != 0u;
     let me = Side(1.0 / di.x, di.y, select(di.z, 0.0, dfsph) - reference_pressure(g, xi), vi.xyz, particle_mu(vi.w), sound_speed(vi.w), rest_density(vi.w));
     let wall_viscous = P.no_slip != 0u;
+    // Without the pressure term the walls act only through the viscous term (no-slip), the
+    // Riemann dissipation or the shift; otherwise their pairs are not walked (forces.rs).
+    let shifting = P.shifting != 0u;
+    let walls_act = !dfsph || wall_viscous || P.riemann != 0u || shifting;
     // The Riemann dissipation needs the walls' normal before the walk: a walk of its own.
     var normal = vec3<f32>(0.0);
     if (P.riemann != 0u) { normal = wall_normal(xi); }
     let ci = cell_coord(xi);
     var f = vec3<f32>(0.0);
-    let shifting = P.shifting != 0u;
     // The kernel's completeness from the number density, whichever density the pressure
     // follows (dens.w = sigma).
     let completeness_i = particle_mass(vi.w) * di.w / rest_density(vi.w);
@@ -135,7 +138,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 }
             }
         }
-        let walls = wall_range(c);
+        var walls = vec2<u32>(0u);
+        if (walls_act) { walls = wall_range(c); }
         for (var w = walls.x; w < walls.y; w++) {
             let d = separation(xi, wall_pos[w].xyz);
             let r2 = dot(d, d);

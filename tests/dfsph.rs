@@ -180,6 +180,9 @@ fn bad_settings_and_missing_combinations_are_refused_with_one_line() {
         ("formulation = \"dfsph\"", "formulation = \"dfsph\"\nshifting = \"delta-plus\"", &["numerics.shifting", "remove numerics.shifting"]),
         ("formulation = \"dfsph\"", "formulation = \"dfsph\"\ndensity = \"continuity\"", &["numerics.density"]),
         ("formulation = \"dfsph\"", "formulation = \"powder\"", &["numerics.dfsph", "set numerics.formulation = \"dfsph\""]),
+        // The closed box at h/dx = 1.0 (SPlisHSPlasH's support, 2 dx) runs 2.2 times as fast,
+        // but the resting tank's floor is 20 % (2-D) to 80 % (3-D) under.
+        ("smoothing_ratio = 1.3", "smoothing_ratio = 1.0", &["numerics.smoothing_ratio = 1", "at least 1.2"]),
     ];
     let example = scene_text("dam_break_2d_dfsph.toml", &[]);
     for (k, (from, to, expect)) in cases.iter().enumerate() {

@@ -475,6 +475,9 @@ fn in_plane(s: &Scene) -> Check {
 /// The divergence-free formulation's settings, and the choices it does not have: it is
 /// incompressible (no sound speed for a dissipation to scale with, no density to carry)
 /// and single-phase, and its walls push with the solved pressure.
+/// The smallest h/dx the divergence-free solve is validated at ([`validate_dfsph`]).
+const DFSPH_SMOOTHING_MIN: f64 = 1.2;
+
 fn validate_dfsph(s: &Scene) -> Result<(), String> {
     let n = &s.numerics;
     let d = n.dfsph.unwrap_or_default();
@@ -483,6 +486,16 @@ fn validate_dfsph(s: &Scene) -> Result<(), String> {
     range("numerics.dfsph.divergence_error", d.divergence_error, 0.0, 1.0, true, "mean relative density change per step; 1e-3 (0.1 %) is usual")?;
     if d.max_iterations == 0 || d.max_iterations > 10_000 {
         return Err(format!("numerics.dfsph.max_iterations = {} is out of range [1, 10000]; 100 is usual", d.max_iterations));
+    }
+    // Measured at rest, floor pressure against rho g H (docs/performance.md, "What does not
+    // close the gap"): 2-D H/40 -19.9 % at h/dx = 1.0, +6.6 % at 1.1, +0.5 % at 1.2, +1.4 %
+    // at 1.3; 3-D H/20 -80 % at 1.0 (the particles fall out of their lattice into a looser
+    // packing the solve, which only pushes, cannot close), +3.6 % at 1.1, +0.8 % at 1.2.
+    if n.smoothing_ratio < DFSPH_SMOOTHING_MIN {
+        return Err(format!(
+            "numerics.smoothing_ratio = {} with formulation = \"dfsph\": below h/dx = {DFSPH_SMOOTHING_MIN} the resting tank's floor pressure is 4-80 % off (too few neighbours for the solve's pressure to hold the lattice); raise smoothing_ratio to at least {DFSPH_SMOOTHING_MIN} (1.3 is the default)",
+            n.smoothing_ratio
+        ));
     }
     let refuse = |key: &str, why: &str| Err(format!("{key} with formulation = \"dfsph\": {why}; remove {key} or use formulation = \"powder\""));
     if s.mixture.is_some() {

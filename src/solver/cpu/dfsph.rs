@@ -233,8 +233,17 @@ pub const ACTIVE_SET_PASSES: u32 = 4;
 /// negative are held at zero and the rest solved again (an active set, at most
 /// [`ACTIVE_SET_PASSES`] passes; then clamped). `pi` holds the last step's pressure on
 /// entry (the warm start) and this step's on return; `vel` leaves with its kick. The
-/// iterations are those of every pass; the error is the mean |e| the pressure leaves
-/// over the particles inside the fluid, per particle of the fluid.
+/// iterations are those of every pass; the error is the mean compression the pressure
+/// leaves inside the fluid, per particle of the fluid ([`compression_left`]).
+///
+/// Every error a solve stops on counts compression only, max(e, 0): a particle under
+/// rest density is where a fluid may be (Bender & Koschier's and SPlisHSPlasH's density
+/// error clamps the same way). The conjugate gradients still drive every free particle
+/// to e = 0; they stop once the mean compression is within the tolerance. Measured: the
+/// 3-D closed box to 0.4 s took 12.6 density iterations per step, where counting |e| at
+/// the free particles took 18.9, with the same 175 steps; the 2-D tank's floor -1.2 %
+/// (+1.4 % before), its mean compression 2.4e-4 (1.9e-4), the 2-D dam break's front 6.97 %
+/// (7.0 %).
 #[allow(clippy::too_many_arguments)]
 fn solve(params: &Params, sys: &System, dt: f64, limits: (f64, u32), offset: impl Fn(usize) -> f64 + Sync, vel: &mut [[f64; 3]], pi: &mut [f64], scratch: &mut Scratch) -> Solve {
     let n = pi.len();
@@ -267,7 +276,7 @@ fn solve(params: &Params, sys: &System, dt: f64, limits: (f64, u32), offset: imp
                 (*f, changed) = (true, true);
             }
         }
-        total.error = compression_left(&scratch.residual, &scratch.free, &inside);
+        total.error = compression_left(&scratch.residual, &inside);
         if !changed {
             return total;
         }
@@ -278,7 +287,7 @@ fn solve(params: &Params, sys: &System, dt: f64, limits: (f64, u32), offset: imp
     pressure_push(params, sys, pi, &mut scratch.push);
     vel.par_iter_mut().zip(&scratch.push).with_min_len(1024).for_each(|(v, g)| (0..3).for_each(|a| v[a] -= dt * g[a]));
     errors(params, sys, dt, &offset, vel, &mut scratch.residual);
-    total.error = compression_left(&scratch.residual, &scratch.free, &inside);
+    total.error = compression_left(&scratch.residual, &inside);
     total
 }
 
@@ -289,26 +298,28 @@ fn errors(params: &Params, sys: &System, dt: f64, offset: &(impl Fn(usize) -> f6
     out.par_iter_mut().enumerate().with_min_len(1024).for_each(|(i, e)| *e = offset(i) + dt * *e / params.rho0);
 }
 
-/// The error a solve leaves, per particle of the fluid: |e| where the pressure is free,
-/// the compression max(e, 0) elsewhere inside the fluid (a particle under rest density
-/// without pressure is where it may be), nothing on the surface.
-fn compression_left(e: &[f64], free: &[bool], inside: &impl Fn(usize) -> bool) -> f64 {
-    let sum: f64 = e.iter().zip(free).enumerate().map(|(i, (&e, &f))| if f { e.abs() } else if inside(i) { e.max(0.0) } else { 0.0 }).sum();
+/// The error a solve leaves, per particle of the fluid: the compression max(e, 0) inside
+/// the fluid (a particle under rest density is where it may be; the free particles are
+/// inside), nothing on the surface.
+fn compression_left(e: &[f64], inside: &impl Fn(usize) -> bool) -> f64 {
+    let sum: f64 = e.iter().enumerate().map(|(i, &e)| if inside(i) { e.max(0.0) } else { 0.0 }).sum();
     if e.is_empty() { 0.0 } else { sum / e.len() as f64 }
 }
 
-/// The mean |e| the velocities `vel` leave over the free particles ([`solve`]), into
-/// `scratch.residual` ([`errors`], zero where the pressure is not free).
+/// The mean compression max(e, 0) the velocities `vel` leave at the free particles
+/// ([`solve`]), per particle of the fluid, with the errors into `scratch.residual`
+/// ([`errors`], zero where the pressure is not free).
 fn error_left(params: &Params, sys: &System, dt: f64, offset: &(impl Fn(usize) -> f64 + Sync), vel: &[[f64; 3]], scratch: &mut Scratch) -> f64 {
     let n = vel.len();
     errors(params, sys, dt, offset, vel, &mut scratch.residual);
     scratch.residual.par_iter_mut().zip(&scratch.free).with_min_len(1024).for_each(|(e, &f)| if !f { *e = 0.0 });
-    if n == 0 { 0.0 } else { scratch.residual.iter().map(|e| e.abs()).sum::<f64>() / n as f64 }
+    if n == 0 { 0.0 } else { scratch.residual.iter().map(|e| e.max(0.0)).sum::<f64>() / n as f64 }
 }
 
 /// Conjugate gradients, preconditioned with alpha, for the free particles' pressures
 /// ([`solve`]; the others stay as they are, zero): from `pi`, kicking `vel` as it goes,
-/// until the mean |e| left is at most `tolerance` or after `max_iterations`.
+/// until the mean compression left at the free particles ([`error_left`]) is at most
+/// `tolerance` or after `max_iterations`.
 #[allow(clippy::too_many_arguments)]
 fn conjugate_gradients(params: &Params, sys: &System, dt: f64, (tolerance, max_iterations): (f64, u32), offset: &(impl Fn(usize) -> f64 + Sync), vel: &mut [[f64; 3]], pi: &mut [f64], scratch: &mut Scratch) -> Solve {
     let n = pi.len();
@@ -325,7 +336,7 @@ fn conjugate_gradients(params: &Params, sys: &System, dt: f64, (tolerance, max_i
     }
     let Scratch { residual: r, preconditioned: z, direction: d, image: q, push, free, .. } = scratch;
     let f = dt * dt / params.rho0;
-    let mean_error = |r: &[f64]| if n == 0 { 0.0 } else { r.iter().map(|e| e.abs()).sum::<f64>() / n as f64 };
+    let mean_error = |r: &[f64]| if n == 0 { 0.0 } else { r.iter().map(|e| e.max(0.0)).sum::<f64>() / n as f64 };
     // alpha = 1 / D_i is the inverse of the system's diagonal dt^2 D_i / rho0, over f.
     let precondition = |r: &[f64], z: &mut [f64]| z.par_iter_mut().zip(r).zip(sys.alpha).with_min_len(1024).for_each(|((z, &r), &a)| *z = r * a / f);
     precondition(r, z);

@@ -110,14 +110,14 @@ fn pair_force(
     r: f64,
     (vi, rho_i, p_i, v_i, mu_i): (f64, f64, f64, [f64; 3], f64),
     (vj, rho_j, p_j, v_j, mu_j): (f64, f64, f64, [f64; 3], f64),
-    viscous: bool,
+    (pressure, viscous): (bool, bool),
     unlike: f64,
 ) -> [f64; 3] {
     if r <= 0.0 {
         return [0.0; 3];
     }
     let e = d.map(|c| c / r);
-    let mut f = pressure_pair(params, dw, e, (vi, rho_i, p_i), (vj, rho_j, p_j), unlike);
+    let mut f = if pressure { pressure_pair(params, dw, e, (vi, rho_i, p_i), (vj, rho_j, p_j), unlike) } else { [0.0; 3] };
     if viscous {
         let v = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
         let eta2 = 0.01 * params.h * params.h;
@@ -191,6 +191,11 @@ fn forces_chunk(
 ) {
     let search = Search::new(params);
     let wall_viscous = params.slip == Slip::NoSlip;
+    // The divergence-free formulation's pressure is its solves' (`super::dfsph`): this
+    // pass gives every other force. Its walls then act only through the viscous term
+    // (no-slip) or the shift; otherwise the wall pairs are not walked at all.
+    let pressure = params.dfsph.is_none();
+    let walls_act = pressure || wall_viscous || params.riemann || shift.is_some();
     let kernel = params.kernel();
     let w_dx = kernel.w(params.dx);
     let completeness = |k: usize| params.particle_mass(fluid.phi[k]) * fluid.sigma[k] / params.rest_density(fluid.phi[k]);
@@ -210,7 +215,7 @@ fn forces_chunk(
             let p_j = fluid.p[j] - params.reference_pressure(params.gravity, fluid.pos[j]);
             let other = (fluid.volume[j], fluid.rho[j], p_j, fluid.vel[j], mu(j));
             let unlike = params.unlikeness(fluid.phi[i], fluid.phi[j]);
-            let mut fij = pair_force(params, fl.dw[n], d, fl.r[n], me, other, true, unlike);
+            let mut fij = pair_force(params, fl.dw[n], d, fl.r[n], me, other, (pressure, true), unlike);
             if params.riemann && fl.r[n] > 0.0 {
                 let e = d.map(|c| c / fl.r[n]);
                 let v_ij = [0, 1, 2].map(|a| fluid.vel[i][a] - fluid.vel[j][a]);
@@ -228,13 +233,13 @@ fn forces_chunk(
             }
         }
         let normal = if params.riemann { wall_normal(&search, xi, wall, wl, k) } else { [0.0; 3] };
-        for n in wl.range(k) {
+        for n in wl.range(k).filter(|_| walls_act) {
             let w = wl.j[n] as usize;
             let d = search.separation(xi, wall.pos[w]);
             let p_w = wall.p[w] - params.reference_pressure(params.gravity, wall.pos[w]);
             let other = (wall.volume[w], wall.rho[w], p_w, wall.vel[w], mu_i);
             // A wall carries the law of the fluid next to it.
-            let mut fiw = pair_force(params, wl.dw[n], d, wl.r[n], me, other, wall_viscous, 0.0);
+            let mut fiw = pair_force(params, wl.dw[n], d, wl.r[n], me, other, (pressure, wall_viscous), 0.0);
             if params.riemann && wl.r[n] > 0.0 {
                 // The wall stands still; it takes the fluid particle's sound speed. The pair
                 // acts along the walls' normal, e_n = (e . n) n: the approach it resists is

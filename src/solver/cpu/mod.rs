@@ -131,9 +131,6 @@ struct DfsphState {
     pi_density: Vec<f64>,
     pi_divergence: Vec<f64>,
     scratch: dfsph::Scratch,
-    /// Zero pressures: the force pass then gives every force but the pressure.
-    zero_p: Vec<f64>,
-    zero_wall_p: Vec<f64>,
     /// What the solves did so far.
     solves: crate::solver::PressureSolves,
 }
@@ -217,8 +214,6 @@ impl CpuSolver {
                 pi_density: vec![0.0; n],
                 pi_divergence: vec![0.0; n],
                 scratch: dfsph::Scratch::default(),
-                zero_p: vec![0.0; n],
-                zero_wall_p: vec![0.0; nw],
                 solves: crate::solver::PressureSolves {
                     density: crate::solver::SolveTally { tolerance: settings.density_error, ..Default::default() },
                     divergence: crate::solver::SolveTally { tolerance: settings.divergence_error, ..Default::default() },
@@ -365,18 +360,14 @@ impl CpuSolver {
         );
         self.clock.mark("wall_pressure");
         // The divergence-free formulation's pressure is its solves': the force pass gives
-        // every other force.
-        let (fluid_p, wall_p) = match &self.dfsph {
-            Some(df) => (&df.zero_p, &df.zero_wall_p),
-            None => (&self.p, &self.wall_p),
-        };
+        // every other force (forces::forces leaves the pressure term out).
         let fluid =
-            FluidView { pos: &self.pos, vel: &self.vel, volume: &self.volume, sigma: &self.sigma, rho: &self.rho, p: fluid_p, phi: &self.phi };
+            FluidView { pos: &self.pos, vel: &self.vel, volume: &self.volume, sigma: &self.sigma, rho: &self.rho, p: &self.p, phi: &self.phi };
         let wall = WallView {
             pos: &self.wall_pos,
             vel: &self.wall_vel,
             rho: &self.wall_rho,
-            p: wall_p,
+            p: &self.wall_p,
             volume: &self.wall_volume,
         };
         forces::forces(prm, &fluid, &wall, &self.lists, &mut self.acc, &mut self.shift);
@@ -508,7 +499,7 @@ impl Backend for CpuSolver {
             + b(&self.wall_cells.first) + b(&self.wall_near) + b(&self.wall_p) + b(&self.wall_rho)
             + b(&self.wall_vel) + b(&self.wall_phi)
             + self.dfsph.as_ref().map_or(0, |d| {
-                d.gradients.heap_bytes() + b(&d.alpha) + b(&d.pi_density) + b(&d.pi_divergence) + d.scratch.heap_bytes() + b(&d.zero_p) + b(&d.zero_wall_p)
+                d.gradients.heap_bytes() + b(&d.alpha) + b(&d.pi_density) + b(&d.pi_divergence) + d.scratch.heap_bytes()
             })
     }
 
