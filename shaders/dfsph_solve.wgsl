@@ -193,17 +193,16 @@ fn kick(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec
     vel[i] = vec4<f32>(v.xyz - clock.dt * push[i].xyz, v.w);
 }
 
-// The error left at the free particles (0 elsewhere), and its compression, the sum of
-// max(e, 0) (dfsph::error_left).
+// Every particle's error, and the compression at the free particles, the sum of
+// max(e, 0) there (dfsph::error_left).
 @compute @workgroup_size(256)
 fn masked_errors(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = particle(t, wid, nwg);
     var v = 0.0;
     if (i < P.n_fluid) {
-        var e = 0.0;
-        if (free_set[i] != 0u) { e = error_of(i); }
+        let e = error_of(i);
         residual[i] = e;
-        v = max(e, 0.0);
+        if (free_set[i] != 0u) { v = max(e, 0.0); }
     }
     reduce_block(t, wid, nwg, vec2<f32>(v, 0.0));
 }
@@ -218,13 +217,14 @@ fn first_error(@builtin(local_invocation_index) t: u32) {
     if (e <= cg.tolerance) { cg.done = 1u; }
 }
 
-// z = r alpha / f (alpha = 1 / D_i, the inverse of the diagonal over f), and r . z.
+// z = r alpha / f at the free particles (alpha = 1 / D_i, the inverse of the diagonal
+// over f), 0 elsewhere, and r . z.
 @compute @workgroup_size(256)
 fn precondition(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = particle(t, wid, nwg);
     var v = 0.0;
     if (i < P.n_fluid && cg.done == 0u) {
-        let z = residual[i] * alpha[i] / scale();
+        let z = select(0.0, residual[i] * alpha[i] / scale(), free_set[i] != 0u);
         preconditioned[i] = z;
         v = residual[i] * z;
     }
@@ -244,15 +244,14 @@ fn first_direction(@builtin(local_invocation_index) t: u32, @builtin(workgroup_i
     direction[i] = preconditioned[i];
 }
 
-// q = A d at the free particles, f D(G d) (the push of d and its rate, just computed),
-// and d . q.
+// q = A d, f D(G d) (the push of d and its rate, just computed), at every particle, so the
+// residuals outside the set stay current too (d is zero there), and d . q.
 @compute @workgroup_size(256)
 fn apply(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = particle(t, wid, nwg);
     var v = 0.0;
     if (i < P.n_fluid && cg.done == 0u) {
-        var q = 0.0;
-        if (free_set[i] != 0u) { q = scale() * rate[i]; }
+        let q = scale() * rate[i];
         image[i] = q;
         v = direction[i] * q;
     }
@@ -271,7 +270,8 @@ fn step_size(@builtin(local_invocation_index) t: u32) {
     }
 }
 
-// pi += step d, v -= dt step G d, r -= step q, and sum |r|.
+// pi += step d, v -= dt step G d, r -= step q, and the compression at the free
+// particles, the sum of max(r, 0) there.
 @compute @workgroup_size(256)
 fn update(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = particle(t, wid, nwg);
@@ -283,7 +283,7 @@ fn update(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: v
         vel[i] = vec4<f32>(u.xyz - clock.dt * a * push[i].xyz, u.w);
         let r = residual[i] - a * image[i];
         residual[i] = r;
-        v = max(r, 0.0);
+        if (free_set[i] != 0u) { v = max(r, 0.0); }
     }
     reduce_block(t, wid, nwg, vec2<f32>(v, 0.0));
 }

@@ -265,8 +265,7 @@ fn solve(params: &Params, sys: &System, dt: f64, limits: (f64, u32), offset: imp
         let done = conjugate_gradients(params, sys, dt, (limits.0, budget), &offset, vel, pi, scratch);
         total.iterations += done.iterations;
         // Pressures below zero are held at zero; particles left out that the pressure now
-        // compresses join.
-        errors(params, sys, dt, &offset, vel, &mut scratch.residual);
+        // compresses join (the iterations kept every particle's residual current).
         let mut changed = false;
         for i in 0..n {
             let f = &mut scratch.free[i];
@@ -307,19 +306,23 @@ fn compression_left(e: &[f64], inside: &impl Fn(usize) -> bool) -> f64 {
 }
 
 /// The mean compression max(e, 0) the velocities `vel` leave at the free particles
-/// ([`solve`]), per particle of the fluid, with the errors into `scratch.residual`
-/// ([`errors`], zero where the pressure is not free).
+/// ([`solve`]), per particle of the fluid, with every particle's error into
+/// `scratch.residual` ([`errors`]).
 fn error_left(params: &Params, sys: &System, dt: f64, offset: &(impl Fn(usize) -> f64 + Sync), vel: &[[f64; 3]], scratch: &mut Scratch) -> f64 {
-    let n = vel.len();
     errors(params, sys, dt, offset, vel, &mut scratch.residual);
-    scratch.residual.par_iter_mut().zip(&scratch.free).with_min_len(1024).for_each(|(e, &f)| if !f { *e = 0.0 });
-    if n == 0 { 0.0 } else { scratch.residual.iter().map(|e| e.max(0.0)).sum::<f64>() / n as f64 }
+    free_compression(&scratch.residual, &scratch.free)
+}
+
+/// The mean compression max(e, 0) at the free particles, per particle of the fluid.
+fn free_compression(e: &[f64], free: &[bool]) -> f64 {
+    if e.is_empty() { 0.0 } else { e.iter().zip(free).map(|(&e, &f)| if f { e.max(0.0) } else { 0.0 }).sum::<f64>() / e.len() as f64 }
 }
 
 /// Conjugate gradients, preconditioned with alpha, for the free particles' pressures
 /// ([`solve`]; the others stay as they are, zero): from `pi`, kicking `vel` as it goes,
 /// until the mean compression left at the free particles ([`error_left`]) is at most
-/// `tolerance` or after `max_iterations`.
+/// `tolerance` or after `max_iterations`. The residual is updated at every particle, free
+/// or not, so the active set reads the errors without another walk over the pairs.
 #[allow(clippy::too_many_arguments)]
 fn conjugate_gradients(params: &Params, sys: &System, dt: f64, (tolerance, max_iterations): (f64, u32), offset: &(impl Fn(usize) -> f64 + Sync), vel: &mut [[f64; 3]], pi: &mut [f64], scratch: &mut Scratch) -> Solve {
     let n = pi.len();
@@ -336,17 +339,20 @@ fn conjugate_gradients(params: &Params, sys: &System, dt: f64, (tolerance, max_i
     }
     let Scratch { residual: r, preconditioned: z, direction: d, image: q, push, free, .. } = scratch;
     let f = dt * dt / params.rho0;
-    let mean_error = |r: &[f64]| if n == 0 { 0.0 } else { r.iter().map(|e| e.max(0.0)).sum::<f64>() / n as f64 };
-    // alpha = 1 / D_i is the inverse of the system's diagonal dt^2 D_i / rho0, over f.
-    let precondition = |r: &[f64], z: &mut [f64]| z.par_iter_mut().zip(r).zip(sys.alpha).with_min_len(1024).for_each(|((z, &r), &a)| *z = r * a / f);
+    // alpha = 1 / D_i is the inverse of the system's diagonal dt^2 D_i / rho0, over f; the
+    // particles outside the set get no pressure.
+    let precondition = |r: &[f64], z: &mut [f64]| {
+        z.par_iter_mut().zip(r).zip(sys.alpha.par_iter().zip(&*free)).with_min_len(1024).for_each(|((z, &r), (&a, &fr))| *z = if fr { r * a / f } else { 0.0 })
+    };
     precondition(r, z);
     d.copy_from_slice(z);
     let mut rz = inner(r, z);
     while done.iterations < max_iterations {
-        // q = A d: the error the pressure d takes out (at the free particles).
+        // q = A d: the error the pressure d takes out, at every particle (d is zero outside
+        // the set), so the residuals there stay current for the active set.
         pressure_push(params, sys, d, push);
         density_rate(params, sys, push, q);
-        q.par_iter_mut().zip(&*free).with_min_len(1024).for_each(|(q, &fr)| *q = if fr { f * *q } else { 0.0 });
+        q.par_iter_mut().with_min_len(1024).for_each(|q| *q *= f);
         let dq = inner(d, q);
         if dq <= 0.0 {
             break;
@@ -356,7 +362,7 @@ fn conjugate_gradients(params: &Params, sys: &System, dt: f64, (tolerance, max_i
         vel.par_iter_mut().zip(&*push).with_min_len(1024).for_each(|(v, g)| (0..3).for_each(|a| v[a] -= dt * step * g[a]));
         r.par_iter_mut().zip(&*q).with_min_len(1024).for_each(|(r, &q)| *r -= step * q);
         done.iterations += 1;
-        done.error = mean_error(r);
+        done.error = free_compression(r, free);
         if done.error <= tolerance {
             break;
         }

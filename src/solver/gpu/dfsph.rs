@@ -293,7 +293,8 @@ impl DfsphGpu {
                 s = flush(enc)?;
             }
             // The active set: negative pressures held at zero, compressed particles added.
-            record(enc, &self.passes(&["rate_of_vel", "errors", "active_set", "pass_end"]));
+            // (The iterations kept every particle's residual current: no walk.)
+            record(enc, &self.passes(&["active_set", "pass_end"]));
             let s = flush(enc)?;
             if s.changed == 0 {
                 record(enc, &self.passes(&["solve_end"]));
