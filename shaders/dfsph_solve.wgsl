@@ -27,7 +27,8 @@ struct Solve {
     budget: u32,      // this pass's iteration limit (what the earlier passes left)
     iterations: u32,  // this pass's iterations
     total: u32,       // every pass's
-    done: u32,        // 1: this pass's conjugate gradients stopped
+    done: u32,        // 1: this pass's conjugate gradients stopped; 2: its starting pressure
+                      // already met the tolerance, the solve is done (settled)
     changed: u32,     // 1: the last pass changed the active set
     passes: u32,
     error: f32,       // the mean error left, per particle of the fluid (relative)
@@ -193,26 +194,37 @@ fn kick(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec
     vel[i] = vec4<f32>(v.xyz - clock.dt * push[i].xyz, v.w);
 }
 
-// Every particle's error, and the compression at the free particles, the sum of
-// max(e, 0) there (dfsph::error_left).
+// Every particle's error, the compression at the free particles, the sum of max(e, 0)
+// there (dfsph::error_left), and inside the whole fluid (dfsph::compression_left).
 @compute @workgroup_size(256)
 fn masked_errors(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = particle(t, wid, nwg);
     var v = 0.0;
+    var all = 0.0;
     if (i < P.n_fluid) {
         let e = error_of(i);
         residual[i] = e;
         if (free_set[i] != 0u) { v = max(e, 0.0); }
+        all = left(i);
     }
-    reduce_block(t, wid, nwg, vec2<f32>(v, 0.0));
+    reduce_block(t, wid, nwg, vec2<f32>(v, all));
 }
 
-// The starting error, per particle of the fluid: done if within the tolerance.
+// The starting error, per particle of the fluid: settled (done = 2) if the starting
+// pressure, >= 0 at every pass's start, leaves a mean compression within the tolerance
+// inside the whole fluid; else done if the free particles' is.
 @compute @workgroup_size(256)
 fn first_error(@builtin(local_invocation_index) t: u32) {
     let s = fold(t);
     if (t != 0u) { return; }
-    let e = s.x / f32(max(P.n_fluid, 1u));
+    let n = f32(max(P.n_fluid, 1u));
+    let e = s.x / n;
+    let all = s.y / n;
+    if (all <= cg.tolerance) {
+        cg.error = all;
+        cg.done = 2u;
+        return;
+    }
     cg.error = e;
     if (e <= cg.tolerance) { cg.done = 1u; }
 }

@@ -262,8 +262,14 @@ fn solve(params: &Params, sys: &System, dt: f64, limits: (f64, u32), offset: imp
             vel.copy_from_slice(&scratch.start);
         }
         let budget = limits.1.saturating_sub(total.iterations).max(1);
-        let done = conjugate_gradients(params, sys, dt, (limits.0, budget), &offset, vel, pi, scratch);
+        let (done, settled) = conjugate_gradients(params, sys, dt, (limits.0, budget), &offset, &inside, vel, pi, scratch);
         total.iterations += done.iterations;
+        if settled {
+            // The pass's starting pressure, >= 0 everywhere, already leaves a mean
+            // compression within the tolerance: the solve is done.
+            total.error = done.error;
+            return total;
+        }
         // Pressures below zero are held at zero; particles left out that the pressure now
         // compresses join (the iterations kept every particle's residual current).
         let mut changed = false;
@@ -323,8 +329,25 @@ fn free_compression(e: &[f64], free: &[bool]) -> f64 {
 /// until the mean compression left at the free particles ([`error_left`]) is at most
 /// `tolerance` or after `max_iterations`. The residual is updated at every particle, free
 /// or not, so the active set reads the errors without another walk over the pairs.
+///
+/// First, if the starting pressure (>= 0 at the start of every pass of the active set)
+/// leaves a mean compression within the tolerance over every particle inside the fluid
+/// ([`compression_left`]), it returns at once, settled (true), with that error: the
+/// solve needs nothing more. Measured on the 3-D closed box to 0.4 s: most density solves
+/// end so at the start of their second or third pass, where every pass ran until the set
+/// stopped changing before (then clamping what was negative).
 #[allow(clippy::too_many_arguments)]
-fn conjugate_gradients(params: &Params, sys: &System, dt: f64, (tolerance, max_iterations): (f64, u32), offset: &(impl Fn(usize) -> f64 + Sync), vel: &mut [[f64; 3]], pi: &mut [f64], scratch: &mut Scratch) -> Solve {
+fn conjugate_gradients(
+    params: &Params,
+    sys: &System,
+    dt: f64,
+    (tolerance, max_iterations): (f64, u32),
+    offset: &(impl Fn(usize) -> f64 + Sync),
+    inside: &impl Fn(usize) -> bool,
+    vel: &mut [[f64; 3]],
+    pi: &mut [f64],
+    scratch: &mut Scratch,
+) -> (Solve, bool) {
     let n = pi.len();
     for v in [&mut scratch.residual, &mut scratch.preconditioned, &mut scratch.direction, &mut scratch.image] {
         v.resize(n, 0.0);
@@ -334,8 +357,12 @@ fn conjugate_gradients(params: &Params, sys: &System, dt: f64, (tolerance, max_i
     pressure_push(params, sys, pi, &mut scratch.push);
     vel.par_iter_mut().zip(&scratch.push).with_min_len(1024).for_each(|(v, g)| (0..3).for_each(|a| v[a] -= dt * g[a]));
     let mut done = Solve { iterations: 0, error: error_left(params, sys, dt, offset, vel, scratch) };
+    let all = compression_left(&scratch.residual, inside);
+    if all <= tolerance {
+        return (Solve { iterations: 0, error: all }, true);
+    }
     if done.error <= tolerance {
-        return done;
+        return (done, false);
     }
     let Scratch { residual: r, preconditioned: z, direction: d, image: q, push, free, .. } = scratch;
     let f = dt * dt / params.rho0;
@@ -372,7 +399,7 @@ fn conjugate_gradients(params: &Params, sys: &System, dt: f64, (tolerance, max_i
         rz = rz_next;
         d.par_iter_mut().zip(&*z).with_min_len(1024).for_each(|(d, &z)| *d = z + beta * *d);
     }
-    done
+    (done, false)
 }
 
 /// The density solve: the pressure that brings the predicted density

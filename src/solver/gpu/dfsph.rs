@@ -283,6 +283,11 @@ impl DfsphGpu {
                 ]),
             );
             let mut s = flush(enc)?;
+            if s.done == 2 {
+                // Settled: the pass's starting pressure already meets the tolerance.
+                record(enc, &self.passes(&["solve_end"]));
+                return Ok(s);
+            }
             let mut recorded = 0;
             while s.done == 0 && recorded < self.max_iterations {
                 let k = ITERATIONS_PER_READ.min(self.max_iterations - recorded);

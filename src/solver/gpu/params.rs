@@ -244,7 +244,8 @@ pub struct GpuSolve {
     pub budget: u32,
     pub iterations: u32,
     pub total: u32,
-    /// 1: this pass's conjugate gradients stopped.
+    /// 1: this pass's conjugate gradients stopped; 2: its starting pressure already met the
+    /// tolerance over the whole fluid, and the solve is done (settled).
     pub done: u32,
     /// The active set's last pass changed it (1), and the passes so far.
     pub changed: u32,
