@@ -31,9 +31,11 @@ fn tank_holds_the_hydrostatic_pressure_at_rest_density() {
 }
 
 /// The same tank and the same bounds on the GPU (f32). Measured on lavapipe: the floor
-/// -0.65 % (the CPU +0.92 %; the odd-even mode near the floor is where f32 and f64 part
-/// most), the worst layer pair 1.5 %, the worst layer 1.9 %, mean compression 1.8e-4,
-/// kinetic energy at 1 s 1.5e-4 M g H, 27.5 density iterations per step over 385 steps.
+/// +0.25 % (the CPU -1.16 %; the odd-even mode near the floor is where f32 and f64 part
+/// most), the worst layer pair 0.54 %, the worst layer 1.27 %, mean compression 2.3e-4,
+/// kinetic energy at 1 s 1.7e-4 M g H, 23.5 density iterations per step over 385 steps
+/// (before the solves stopped on the compression alone: -0.65 %, 1.5 %, 1.9 %, 1.8e-4,
+/// 1.5e-4, 27.5).
 #[test]
 fn tank_holds_the_hydrostatic_pressure_on_the_gpu() {
     tank_at_rest(Which::Gpu);
@@ -52,9 +54,10 @@ fn tank_at_rest(which: Which) {
     let (_, single) = hydrostatic_errors(&res, &frames, 0.5, 1);
     eprintln!("floor {:+.3} %, worst layer pair {:.3} %, worst layer {:.3} % of rho g H", floor * 100.0, worst * 100.0, single * 100.0);
     // The weakly compressible tank's bounds (tests/hydrostatic.rs): 2 % at the floor, 3 %
-    // for the profile, here of pairs of layers: measured +1.39 % and 0.89 % (+0.92 % and
-    // 1.36 % before the solves read cached gradients: the same sums in another order, so
-    // the tank's noise moves the floor's mean by half a point). Near the floor the solved
+    // for the profile, here of pairs of layers: measured -1.16 % and 1.56 % (+1.39 % and
+    // 0.89 % when the solves also counted the free particles' expansion as error; +0.92 %
+    // and 1.36 % before they read cached gradients: the tank's noise moves the floor's
+    // mean by a point when the sums or the stopping point change). Near the floor the solved
     // pressure alternates from layer to layer (layers 1 and 3 3-3.6 % under, 0, 2 and 4
     // within 1.4 % over; an odd-even mode of the pressure equation, whose operator D G
     // reaches two layers), which a pair averages out; 5 % bounds a single layer so that the
@@ -72,19 +75,20 @@ fn tank_at_rest(which: Which) {
     let still = diags.last().unwrap().kinetic_energy / (res.params.mass * res.fluid_particles as f64 * 9.81 * 0.1);
     eprintln!("mean compression {compression:.2e}; kinetic energy at 1 s {still:.2e} M g H");
     // The logged compression is the summed density after the drift; the solve's tolerance
-    // (1e-4) is on the density it predicts to first order in dt. Measured 1.9e-4 at 1e-4,
-    // 1.8e-4 at 1e-5 (a floor set by the drift's second order, not by the solve) and 7.4e-4
-    // at 1e-3; the weakly compressible scheme's aim is 1e-2 (c0 = 10 v_max). 3e-4 holds the
-    // floor and fails a solve that stops short (7.4e-4).
+    // (1e-4) is on the density it predicts to first order in dt. Measured 2.35e-4 at 1e-4
+    // (1.9e-4 when the solves also counted expansion), 1.8e-4 at 1e-5 (a floor set by the
+    // drift's second order, not by the solve) and 7.4e-4 at 1e-3 (both with expansion
+    // counted); the weakly compressible scheme's aim is 1e-2 (c0 = 10 v_max). 3e-4 holds
+    // the floor and fails a solve that stops short.
     assert!(compression < 3.0e-4, "mean compression {compression:.2e} over the last half second");
-    // Still water: measured 1.5e-4 M g H of kinetic energy at 1 s, a noise that starts at
+    // Still water: measured 1.7e-4 M g H of kinetic energy at 1 s, a noise that starts at
     // the free surface. 5e-4 leaves room for another platform's rounding, not for a tank
     // that sloshes (a 1 % bias in the wall pressure gives 1e-2).
     assert!(still < 5.0e-4, "kinetic energy {still:.2e} M g H at 1 s");
 
-    // The solves' cost and convergence: measured 27 density iterations per step, the
-    // divergence solve's warm start alone meeting its 1e-3, one density solve of 385
-    // stopping at the iteration limit (3.8e-4 left).
+    // The solves' cost and convergence: measured 22.2 density iterations per step (27
+    // when expansion counted), the divergence solve's warm start alone meeting its 1e-3,
+    // the most a density solve left 3.9e-4.
     let solves = backend.pressure_solves().expect("dfsph reports its solves");
     eprintln!("{}", solves.summary());
     assert_eq!(solves.steps, diags.last().unwrap().step);
@@ -115,10 +119,10 @@ fn dam_break_error(across: u32) -> (f64, u64) {
 fn dam_break_front_follows_martin_moyce_in_few_steps() {
     let (worst, steps) = dam_break_error(40);
     eprintln!("a/40: worst front error {:.2} % in {steps} steps", worst * 100.0);
-    // The weakly compressible test's bound (tests/dam_break.rs), 10 %: measured 7.0 % (the
+    // The weakly compressible test's bound (tests/dam_break.rs), 10 %: measured 6.97 % (the
     // weakly compressible scheme: 7.4 %), the gap to the experiment both schemes share.
     assert!(worst < 0.10, "front deviates from Martin & Moyce by {:.1} %", worst * 100.0);
-    // The point of the formulation. Measured 370 steps to T = 3.05 (0.164 s), where the
+    // The point of the formulation. Measured 368 steps to T = 3.05 (0.164 s), where the
     // weakly compressible example takes about 5 700: a step tied to the sound speed again
     // (a tenth of this one) fails.
     assert!(steps < 600, "{steps} steps");
@@ -262,8 +266,9 @@ fn gpu_follows_the_cpu_reference_on_the_dam_break() {
 /// The same comparison in 3-D: the slab of dam_break.toml at a/12 (1728 fluid particles,
 /// 6 layers in a periodic z: the 27-cell walk, the minimum image and the drift's wrap),
 /// to 0.025 s. The bounds are the 2-D test's, whose reasons do not depend on the dimension.
-/// Measured on lavapipe: the front within 5.5e-4 dx, the kinetic energy within 1.5e-3, the
-/// top speed within 6.1e-3, the same 10 steps.
+/// Measured on lavapipe: the front within 9.0e-4 dx, the kinetic energy within 2.0e-3, the
+/// top speed within 7.9e-3, the same 10 steps (5.5e-4, 1.5e-3, 6.1e-3 before the solves
+/// stopped on the compression).
 #[test]
 fn gpu_follows_the_cpu_reference_in_3d() {
     let text = scene_text(
@@ -308,7 +313,8 @@ fn gpu_against_cpu(text: &str, samples: usize) {
     // 17.1), so the pressures differ by up to the tolerance, a velocity change of order
     // 1e-4 dx / dt per step. Measured: the front within 3.7e-2 dx, the kinetic energy
     // within 3.0e-3 (2.99e-3 after the first step, where it is smallest), the top speed
-    // (one particle's, the most sensitive) within 1.1e-2, the same 31 steps. The bounds
+    // (one particle's, the most sensitive) within 1.1e-2, the same 31 steps (since the
+    // solves stop on the compression: 2.7e-3 dx, 1.4e-3, 1.24e-2). The bounds
     // sit three times above; a wrong term or a missed wall gives more than a dx and
     // 10 % (the Akinci wall's tank moved with 2 times the energy, module doc of dfsph.rs).
     assert!(front < 0.15, "fronts differ by {front:.2e} dx");
@@ -317,9 +323,11 @@ fn gpu_against_cpu(text: &str, samples: usize) {
     let steps = |v: &[(f64, f64, f64, u32)]| v.iter().map(|s| s.3).sum::<u32>();
     assert!(steps(&g).abs_diff(steps(&c)) <= 1, "steps {} vs {}", steps(&g), steps(&c));
     // The same algorithm: about the same iterations, and the tallies count every step.
-    // Measured: the GPU takes 0.89 times the CPU's density iterations in 2-D (15.3 against
-    // 17.1 per step), 0.79 times in 3-D (8.1 against 10.2), each solve then leaving the
-    // same error (largest 1.6e-4 against 1.9e-4, 9.8e-5 against 1.0e-4). Why the f32 solve
+    // Measured: the GPU takes 1.16 times the CPU's density iterations in 2-D (11.7 against
+    // 10.1 per step), 0.95 times in 3-D (6.0 against 6.3), each solve then leaving the
+    // same error (largest 1.7e-4 against 1.8e-4, 9.8e-5 against 8.9e-5); before the
+    // solves stopped on the compression, 0.89 (15.3 against 17.1) and 0.79 (8.1 against
+    // 10.2). Why the f32 solve
     // stops a little earlier is not pinned down (the iteration where the mean error
     // crosses 1e-4, and which pressures come out negative and cost the active set another
     // pass, both move with the rounding); a solve that skipped or repeated work would be

@@ -193,14 +193,14 @@ pub struct DfsphSettings {
     /// Velocity CFL factor: dt <= cfl dx / max |v| (dx the particle spacing).
     #[serde(default = "default_dfsph_cfl")]
     pub cfl: f64,
-    /// Mean relative density error at which the density solve stops: over the n fluid
-    /// particles, sum |rho*_i / rho0 - 1| / n of the density rho* predicted after the
-    /// pressure's kick, counting where the pressure acts |e|, elsewhere inside the fluid
-    /// only a compression, on the free surface nothing.
+    /// Mean relative compression at which the density solve stops: over the n fluid
+    /// particles, sum max(rho*_i / rho0 - 1, 0) / n of the density rho* predicted after the
+    /// pressure's kick, inside the fluid (on the free surface nothing; expansion is no
+    /// error, as in SPlisHSPlasH's clamped density error).
     #[serde(default = "default_density_error")]
     pub density_error: f64,
-    /// The same mean of the relative density change per step, dt D rho_i/Dt / rho0, at
-    /// which the divergence solve stops.
+    /// The same mean of the relative density increase per step, max(dt D rho_i/Dt / rho0,
+    /// 0), at which the divergence solve stops.
     #[serde(default = "default_divergence_error")]
     pub divergence_error: f64,
     /// Iterations after which each solve stops even if its error is larger (the step
