@@ -333,9 +333,9 @@ fn free_compression(e: &[f64], free: &[bool]) -> f64 {
 /// First, if the starting pressure (>= 0 at the start of every pass of the active set)
 /// leaves a mean compression within the tolerance over every particle inside the fluid
 /// ([`compression_left`]), it returns at once, settled (true), with that error: the
-/// solve needs nothing more. Measured on the 3-D closed box to 0.4 s: most density solves
-/// end so at the start of their second or third pass, where every pass ran until the set
-/// stopped changing before (then clamping what was negative).
+/// solve needs nothing more. Measured on the 3-D closed box to 0.4 s: 164 of 175 density
+/// solves end so, at the start of their third or fourth pass, where every solve ran all
+/// four passes and clamped before (the passes skipped did no iteration: the same result).
 #[allow(clippy::too_many_arguments)]
 fn conjugate_gradients(
     params: &Params,
