@@ -487,8 +487,8 @@ fn validate_dfsph(s: &Scene) -> Result<(), String> {
     if d.max_iterations == 0 || d.max_iterations > 10_000 {
         return Err(format!("numerics.dfsph.max_iterations = {} is out of range [1, 10000]; 100 is usual", d.max_iterations));
     }
-    // Measured at rest, floor pressure against rho g H (docs/performance.md, "What does not
-    // close the gap"): 2-D H/40 -19.9 % at h/dx = 1.0, +6.6 % at 1.1, +0.5 % at 1.2, +1.4 %
+    // Measured at rest, floor pressure against rho g H (docs/performance.md, "What a solve's
+    // time is made of"): 2-D H/40 -19.9 % at h/dx = 1.0, +6.6 % at 1.1, +0.5 % at 1.2, +1.4 %
     // at 1.3; 3-D H/20 -80 % at 1.0 (the particles fall out of their lattice into a looser
     // packing the solve, which only pushes, cannot close), +3.6 % at 1.1, +0.8 % at 1.2.
     if n.smoothing_ratio < DFSPH_SMOOTHING_MIN {
