@@ -100,6 +100,15 @@ pub(super) fn riemann_pair(dw: f64, e: [f64; 3], v_ij: [f64; 3], (vi, rho_i, c_i
     e.map(|c| f * c)
 }
 
+/// The laminar viscosity's pair weight: the pair adds it times v_i - v_j to m_i a_i, with
+/// the sides' (volume, viscosity), mu already divided by the rest-lattice factor of the
+/// Laplacian (Morris et al. 1997, module doc).
+#[inline]
+fn laminar_pair(params: &Params, dw: f64, r: f64, (vi, mu_i): (f64, f64), (vj, mu_j): (f64, f64)) -> f64 {
+    let denom = r * r + 0.01 * params.h * params.h;
+    vi * vj * (mu_i + mu_j) * (r * dw) / denom
+}
+
 /// Contribution of one pair to m_i a_i (without gravity).
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -120,10 +129,8 @@ fn pair_force(
     let mut f = if pressure { pressure_pair(params, dw, e, (vi, rho_i, p_i), (vj, rho_j, p_j), unlike) } else { [0.0; 3] };
     if viscous {
         let v = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
-        let eta2 = 0.01 * params.h * params.h;
-        let denom = r * r + eta2;
-        // Laminar, mu already divided by the rest-lattice factor of the Laplacian.
-        let lam = vi * vj * (mu_i + mu_j) * (r * dw) / denom;
+        let denom = r * r + 0.01 * params.h * params.h;
+        let lam = laminar_pair(params, dw, r, (vi, mu_i), (vj, mu_j));
         for a in 0..3 {
             f[a] += lam * v[a];
         }
@@ -199,6 +206,9 @@ fn forces_chunk(
     let kernel = params.kernel();
     let w_dx = kernel.w(params.dx);
     let completeness = |k: usize| params.particle_mass(fluid.phi[k]) * fluid.sigma[k] / params.rest_density(fluid.phi[k]);
+    if !pressure && !walls_act && params.alpha == 0.0 && params.mixture.is_none() {
+        return laminar_chunk(params, fluid, first, list, acc);
+    }
     for (k, ai) in acc.iter_mut().enumerate() {
         let i = first + k;
         let xi = fluid.pos[i];
@@ -264,5 +274,32 @@ fn forces_chunk(
         if let (Some(shift), Some(sums)) = (shift.as_deref_mut(), sums) {
             shift[k] = shifting_direction(&sums, completeness(i), params.gradient_factor);
         }
+    }
+}
+
+/// [`forces_chunk`] when the pairs carry only the laminar viscosity between the particles
+/// of one fluid (the divergence-free formulation with free-slip walls): the same sums in
+/// the same order, so the same bits, without the separations and the terms that are zero.
+/// Measured on the 3-D closed box from t = 0.2 s (`--profile 6`, two alternated runs,
+/// docs/performance.md): the force pass 14.3-15.4 ms per step through [`forces_chunk`],
+/// 4.3-4.6 ms here, the same diagnostics and frames bit for bit.
+fn laminar_chunk(params: &Params, fluid: &FluidView, first: usize, list: &ListChunk, acc: &mut [[f64; 3]]) {
+    let mu = params.viscosity(1.0) / params.laplacian_factor;
+    let fl = &list.fluid;
+    for (k, ai) in acc.iter_mut().enumerate() {
+        let i = first + k;
+        let (vi, v_i) = (fluid.volume[i], fluid.vel[i]);
+        let mut f = [0.0; 3];
+        for n in fl.range(k).filter(|&n| fl.r[n] > 0.0) {
+            let j = fl.j[n] as usize;
+            let lam = laminar_pair(params, fl.dw[n], fl.r[n], (vi, mu), (fluid.volume[j], mu));
+            let v_j = fluid.vel[j];
+            for a in 0..3 {
+                f[a] += lam * (v_i[a] - v_j[a]);
+            }
+        }
+        let m = params.mass;
+        let weight = params.buoyant_share(vi, m);
+        *ai = [0, 1, 2].map(|a| f[a] / m + params.gravity[a] * weight);
     }
 }
