@@ -72,15 +72,21 @@ pub struct System<'a> {
 /// particle instead of a walk over its wall neighbours. Measured on the 3-D closed box
 /// (31 250 fluid, 43 024 wall particles, `--profile 10` from rest): the density solve
 /// 1.86 s per step before, 0.57 s with them, for 65 MB more (docs/performance.md).
+///
+/// The pairs' gradients are stored in f32 (rounded once, relative 6e-8; every sum over
+/// them runs in f64): the solves' walks stream them from memory, 2.3 M pairs on the closed
+/// box, and 16 bytes a pair with the index instead of 28 made the whole run 1.24 times
+/// faster (three alternated runs, docs/performance.md). Both halves of the solves' operator
+/// read the same rounded values, so it stays exactly symmetric.
 #[derive(Default)]
 pub struct Gradients {
-    pub fluid: Vec<Vec<[f64; 3]>>,
+    pub fluid: Vec<Vec<[f32; 3]>>,
     pub wall: Vec<[f64; 3]>,
 }
 
 impl Gradients {
     pub fn heap_bytes(&self) -> u64 {
-        (self.fluid.iter().map(|c| c.capacity()).sum::<usize>() + self.wall.capacity()) as u64 * 24
+        self.fluid.iter().map(|c| c.capacity()).sum::<usize>() as u64 * 12 + self.wall.capacity() as u64 * 24
     }
 }
 
@@ -95,7 +101,7 @@ pub fn gradients(params: &Params, pos: &[[f64; 3]], wall_pos: &[[f64; 3]], lists
         fluid.clear();
         for (k, b) in wall.iter_mut().enumerate() {
             let xi = pos[c * CHUNK + k];
-            fluid.extend(fl.range(k).map(|n| if fl.r[n] > 0.0 { gradient(search.separation(xi, pos[fl.j[n] as usize]), fl.dw[n], fl.r[n]) } else { [0.0; 3] }));
+            fluid.extend(fl.range(k).map(|n| if fl.r[n] > 0.0 { gradient(search.separation(xi, pos[fl.j[n] as usize]), fl.dw[n], fl.r[n]).map(|c| c as f32) } else { [0.0; 3] }));
             let wl = &list.wall;
             let mut sum = [0.0; 3];
             for n in wl.range(k).filter(|&n| wl.r[n] > 0.0) {
@@ -138,7 +144,7 @@ pub fn dfsph_factor(params: &Params, lists: &NeighborLists, grads: &Gradients, a
         for (k, out) in alpha.iter_mut().enumerate() {
             let (mut sum, mut squares) = ([0.0; 3], 0.0);
             for n in fl.range(k) {
-                let gm = g[n].map(|x| m * x);
+                let gm = g[n].map(|x| m * x as f64);
                 (0..3).for_each(|a| sum[a] += gm[a]);
                 squares += dot(gm, gm);
             }
@@ -161,9 +167,10 @@ fn density_rate(params: &Params, sys: &System, vel: &[[f64; 3]], out: &mut [f64]
             let i = c * CHUNK + k;
             let vi = vel[i];
             let mut sum = 0.0;
-            for n in fl.range(k) {
-                let vj = vel[fl.j[n] as usize];
-                sum += dot([vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]], g[n]);
+            let range = fl.range(k);
+            for (&j, g) in fl.j[range.clone()].iter().zip(&g[range]) {
+                let vj = vel[j as usize];
+                sum += dot([vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]], g.map(|c| c as f64));
             }
             *rate = m * sum + WALL_MIRROR * dot(vi, sys.gradients.wall[i]);
         }
@@ -182,9 +189,10 @@ fn pressure_push(params: &Params, sys: &System, pi: &[f64], out: &mut [[f64; 3]]
         for (k, push) in out.iter_mut().enumerate() {
             let i = c * CHUNK + k;
             let mut sum = [0.0; 3];
-            for n in fl.range(k) {
-                let pij = pi[i] + pi[fl.j[n] as usize];
-                (0..3).for_each(|a| sum[a] += pij * g[n][a]);
+            let (pi_i, range) = (pi[i], fl.range(k));
+            for (&j, g) in fl.j[range.clone()].iter().zip(&g[range]) {
+                let pij = pi_i + pi[j as usize];
+                (0..3).for_each(|a| sum[a] += pij * g[a] as f64);
             }
             let b = sys.gradients.wall[i];
             *push = [0, 1, 2].map(|a| (m * sum[a] + WALL_MIRROR * pi[i] * b[a]) / f);

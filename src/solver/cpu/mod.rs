@@ -145,11 +145,13 @@ impl CpuSolver {
     /// Bytes this solver will hold for a scene of `plan`, from its arrays: about 40 f64 or
     /// u32 values per fluid particle, the neighbour lists (4 + 8 + 8 bytes per pair, the
     /// pairs being the lattice points within the kernel support, fluid and wall alike) and
-    /// ~15 values per wall particle. Within a factor 2.5 of `memory_bytes` on the bundled
-    /// scenes (tests/reliability.rs; the plan's counts are themselves upper bounds).
+    /// ~15 values per wall particle; with `formulation = "dfsph"` the cached gradients (12
+    /// bytes per fluid pair, [`dfsph::Gradients`]) and the solves' 16 values per particle.
+    /// Within a factor 2.5 of `memory_bytes` on the bundled scenes (tests/reliability.rs;
+    /// the plan's counts are themselves upper bounds).
     pub fn estimate_bytes(plan: &crate::scene::resolve::Plan) -> u64 {
         let pairs = (4.0 / 3.0 * std::f64::consts::PI * plan.support_over_dx.powi(3)).ceil() as u64;
-        let per_fluid = 40 * 8 + pairs * 20 + if plan.shifting { 48 } else { 0 };
+        let per_fluid = 40 * 8 + pairs * 20 + if plan.shifting { 48 } else { 0 } + if plan.dfsph { pairs * 12 + 16 * 8 } else { 0 };
         plan.fluid * per_fluid + plan.wall * 15 * 8 + plan.cells * 4
     }
 
