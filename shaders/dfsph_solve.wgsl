@@ -10,7 +10,7 @@
 // `partials`, then by one workgroup in a fixed order (as reduce_partials / reduce_finish);
 // no atomics. The scalars (alpha, beta, the stopping test) are computed here, on one
 // workgroup, so no value goes through the host. The entry points that follow a stopped
-// iteration (cg.done = 1) write nothing, so recording a few iterations too many changes no
+// iteration (cg.done = STOPPED) write nothing, so recording a few iterations too many changes no
 // bit.
 //
 // Every entry point shares one explicit bind group layout (all storage read_write), so
@@ -27,8 +27,8 @@ struct Solve {
     budget: u32,      // this pass's iteration limit (what the earlier passes left)
     iterations: u32,  // this pass's iterations
     total: u32,       // every pass's
-    done: u32,        // 1: this pass's conjugate gradients stopped; 2: its starting pressure
-                      // already met the tolerance, the solve is done (settled)
+    done: u32,        // RUNNING, STOPPED (this pass's conjugate gradients) or SETTLED (its
+                      // starting pressure already met the tolerance: the solve is done)
     changed: u32,     // 1: the last pass changed the active set
     passes: u32,
     error: f32,       // the mean error left, per particle of the fluid (relative)
@@ -36,6 +36,11 @@ struct Solve {
     step: f32,        // the iteration's step along the direction
     beta: f32,
 }
+
+// Solve.done; the host reads the same values (GpuSolve::SETTLED, src/solver/gpu/params.rs).
+const RUNNING: u32 = 0u;
+const STOPPED: u32 = 1u;
+const SETTLED: u32 = 2u;
 
 @group(0) @binding(1) var<storage, read_write> clock: Clock;
 @group(0) @binding(2) var<storage, read_write> dens: array<vec4<f32>>;
@@ -180,7 +185,7 @@ fn pass_begin(@builtin(local_invocation_index) t: u32) {
     var s = cg;
     s.budget = max(select(0u, P.dfsph_max_iterations - s.total, P.dfsph_max_iterations > s.total), 1u);
     s.iterations = 0u;
-    s.done = 0u;
+    s.done = RUNNING;
     s.changed = 0u;
     cg = s;
 }
@@ -197,7 +202,7 @@ fn kick(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec
 // Every particle's error, the compression at the free particles, the sum of max(e, 0)
 // there (dfsph::error_left), and inside the whole fluid (dfsph::compression_left).
 @compute @workgroup_size(256)
-fn masked_errors(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+fn starting_errors(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = particle(t, wid, nwg);
     var v = 0.0;
     var all = 0.0;
@@ -210,7 +215,7 @@ fn masked_errors(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id)
     reduce_block(t, wid, nwg, vec2<f32>(v, all));
 }
 
-// The starting error, per particle of the fluid: settled (done = 2) if the starting
+// The starting error, per particle of the fluid: settled (done = SETTLED) if the starting
 // pressure, >= 0 at every pass's start, leaves a mean compression within the tolerance
 // inside the whole fluid; else done if the free particles' is.
 @compute @workgroup_size(256)
@@ -222,11 +227,11 @@ fn first_error(@builtin(local_invocation_index) t: u32) {
     let all = s.y / n;
     if (all <= cg.tolerance) {
         cg.error = all;
-        cg.done = 2u;
+        cg.done = SETTLED;
         return;
     }
     cg.error = e;
-    if (e <= cg.tolerance) { cg.done = 1u; }
+    if (e <= cg.tolerance) { cg.done = STOPPED; }
 }
 
 // z = r alpha / f at the free particles (alpha = 1 / D_i, the inverse of the diagonal
@@ -235,7 +240,7 @@ fn first_error(@builtin(local_invocation_index) t: u32) {
 fn precondition(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = particle(t, wid, nwg);
     var v = 0.0;
-    if (i < P.n_fluid && cg.done == 0u) {
+    if (i < P.n_fluid && cg.done == RUNNING) {
         let z = select(0.0, residual[i] * alpha[i] / scale(), free_set[i] != 0u);
         preconditioned[i] = z;
         v = residual[i] * z;
@@ -246,13 +251,13 @@ fn precondition(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) 
 @compute @workgroup_size(256)
 fn first_rz(@builtin(local_invocation_index) t: u32) {
     let s = fold(t);
-    if (t == 0u && cg.done == 0u) { cg.rz = s.x; }
+    if (t == 0u && cg.done == RUNNING) { cg.rz = s.x; }
 }
 
 @compute @workgroup_size(256)
 fn first_direction(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = particle(t, wid, nwg);
-    if (i >= P.n_fluid || cg.done != 0u) { return; }
+    if (i >= P.n_fluid || cg.done != RUNNING) { return; }
     direction[i] = preconditioned[i];
 }
 
@@ -262,7 +267,7 @@ fn first_direction(@builtin(local_invocation_index) t: u32, @builtin(workgroup_i
 fn apply(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = particle(t, wid, nwg);
     var v = 0.0;
-    if (i < P.n_fluid && cg.done == 0u) {
+    if (i < P.n_fluid && cg.done == RUNNING) {
         let q = scale() * rate[i];
         image[i] = q;
         v = direction[i] * q;
@@ -274,9 +279,9 @@ fn apply(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: ve
 @compute @workgroup_size(256)
 fn step_size(@builtin(local_invocation_index) t: u32) {
     let s = fold(t);
-    if (t != 0u || cg.done != 0u) { return; }
+    if (t != 0u || cg.done != RUNNING) { return; }
     if (s.x <= 0.0) {
-        cg.done = 1u;
+        cg.done = STOPPED;
     } else {
         cg.step = cg.rz / s.x;
     }
@@ -288,7 +293,7 @@ fn step_size(@builtin(local_invocation_index) t: u32) {
 fn update(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = particle(t, wid, nwg);
     var v = 0.0;
-    if (i < P.n_fluid && cg.done == 0u) {
+    if (i < P.n_fluid && cg.done == RUNNING) {
         let a = cg.step;
         pressure[i] += a * direction[i];
         let u = vel[i];
@@ -305,17 +310,17 @@ fn update(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: v
 @compute @workgroup_size(256)
 fn iteration_error(@builtin(local_invocation_index) t: u32) {
     let s = fold(t);
-    if (t != 0u || cg.done != 0u) { return; }
+    if (t != 0u || cg.done != RUNNING) { return; }
     let e = s.x / f32(max(P.n_fluid, 1u));
     cg.iterations += 1u;
     cg.error = e;
-    if (e <= cg.tolerance || cg.iterations >= cg.budget) { cg.done = 1u; }
+    if (e <= cg.tolerance || cg.iterations >= cg.budget) { cg.done = STOPPED; }
 }
 
 @compute @workgroup_size(256)
 fn next_rz(@builtin(local_invocation_index) t: u32) {
     let s = fold(t);
-    if (t != 0u || cg.done != 0u) { return; }
+    if (t != 0u || cg.done != RUNNING) { return; }
     cg.beta = s.x / cg.rz;
     cg.rz = s.x;
 }
@@ -324,7 +329,7 @@ fn next_rz(@builtin(local_invocation_index) t: u32) {
 @compute @workgroup_size(256)
 fn next_direction(@builtin(local_invocation_index) t: u32, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = particle(t, wid, nwg);
-    if (i >= P.n_fluid || cg.done != 0u) { return; }
+    if (i >= P.n_fluid || cg.done != RUNNING) { return; }
     direction[i] = preconditioned[i] + cg.beta * direction[i];
 }
 

@@ -79,7 +79,7 @@ const ENTRIES: &[(&str, bool)] = &[
     ("select_free", true),
     ("pass_begin", false),
     ("kick", true),
-    ("masked_errors", true),
+    ("starting_errors", true),
     ("first_error", false),
     ("precondition", true),
     ("first_rz", false),
@@ -275,7 +275,7 @@ impl DfsphGpu {
                     "push_of_pressure",
                     "kick",
                     "rate_of_vel",
-                    "masked_errors",
+                    "starting_errors",
                     "first_error",
                     "precondition",
                     "first_rz",
@@ -283,13 +283,13 @@ impl DfsphGpu {
                 ]),
             );
             let mut s = flush(enc)?;
-            if s.done == 2 {
+            if s.done == GpuSolve::SETTLED {
                 // Settled: the pass's starting pressure already meets the tolerance.
                 record(enc, &self.passes(&["solve_end"]));
                 return Ok(s);
             }
             let mut recorded = 0;
-            while s.done == 0 && recorded < self.max_iterations {
+            while s.done == GpuSolve::RUNNING && recorded < self.max_iterations {
                 let k = ITERATIONS_PER_READ.min(self.max_iterations - recorded);
                 for _ in 0..k {
                     record(enc, &iteration);

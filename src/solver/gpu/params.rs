@@ -244,8 +244,9 @@ pub struct GpuSolve {
     pub budget: u32,
     pub iterations: u32,
     pub total: u32,
-    /// 1: this pass's conjugate gradients stopped; 2: its starting pressure already met the
-    /// tolerance over the whole fluid, and the solve is done (settled).
+    /// [`GpuSolve::RUNNING`], [`GpuSolve::STOPPED`] (this pass's conjugate gradients) or
+    /// [`GpuSolve::SETTLED`] (its starting pressure already met the tolerance over the
+    /// whole fluid: the solve is done).
     pub done: u32,
     /// The active set's last pass changed it (1), and the passes so far.
     pub changed: u32,
@@ -255,6 +256,13 @@ pub struct GpuSolve {
     pub rz: f32,
     pub step: f32,
     pub beta: f32,
+}
+
+impl GpuSolve {
+    /// The values of `done`, as `shaders/dfsph_solve.wgsl` names them.
+    pub const RUNNING: u32 = 0;
+    pub const STOPPED: u32 = 1;
+    pub const SETTLED: u32 = 2;
 }
 
 /// The reduction record, `struct Partial` in `shaders/shared/reduction.wgsl`.
