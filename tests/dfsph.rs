@@ -31,7 +31,7 @@ fn tank_holds_the_hydrostatic_pressure_at_rest_density() {
 }
 
 /// The same tank and the same bounds on the GPU (f32). Measured on lavapipe: the floor
-/// +0.25 % (the CPU -1.16 %; the odd-even mode near the floor is where f32 and f64 part
+/// +0.25 % (the CPU -0.39 %; the odd-even mode near the floor is where f32 and f64 part
 /// most), the worst layer pair 0.54 %, the worst layer 1.27 %, mean compression 2.3e-4,
 /// kinetic energy at 1 s 1.7e-4 M g H, 23.5 density iterations per step over 385 steps
 /// (before the solves stopped on the compression alone: -0.65 %, 1.5 %, 1.9 %, 1.8e-4,
@@ -54,7 +54,8 @@ fn tank_at_rest(which: Which) {
     let (_, single) = hydrostatic_errors(&res, &frames, 0.5, 1);
     eprintln!("floor {:+.3} %, worst layer pair {:.3} %, worst layer {:.3} % of rho g H", floor * 100.0, worst * 100.0, single * 100.0);
     // The weakly compressible tank's bounds (tests/hydrostatic.rs): 2 % at the floor, 3 %
-    // for the profile, here of pairs of layers: measured -1.16 % and 1.56 % (+1.39 % and
+    // for the profile, here of pairs of layers: measured -0.39 % and 1.68 % (-1.16 % and
+    // 1.56 % with the pairs' gradients cached in f64; +1.39 % and
     // 0.89 % when the solves also counted the free particles' expansion as error; +0.92 %
     // and 1.36 % before they read cached gradients: the tank's noise moves the floor's
     // mean by a point when the sums or the stopping point change). Near the floor the solved
@@ -75,18 +76,18 @@ fn tank_at_rest(which: Which) {
     let still = diags.last().unwrap().kinetic_energy / (res.params.mass * res.fluid_particles as f64 * 9.81 * 0.1);
     eprintln!("mean compression {compression:.2e}; kinetic energy at 1 s {still:.2e} M g H");
     // The logged compression is the summed density after the drift; the solve's tolerance
-    // (1e-4) is on the density it predicts to first order in dt. Measured 2.35e-4 at 1e-4
+    // (1e-4) is on the density it predicts to first order in dt. Measured 2.40e-4 at 1e-4
     // (1.9e-4 when the solves also counted expansion), 1.8e-4 at 1e-5 (a floor set by the
     // drift's second order, not by the solve) and 7.4e-4 at 1e-3 (both with expansion
     // counted); the weakly compressible scheme's aim is 1e-2 (c0 = 10 v_max). 3e-4 holds
     // the floor and fails a solve that stops short.
     assert!(compression < 3.0e-4, "mean compression {compression:.2e} over the last half second");
-    // Still water: measured 1.7e-4 M g H of kinetic energy at 1 s, a noise that starts at
+    // Still water: measured 1.58e-4 M g H of kinetic energy at 1 s, a noise that starts at
     // the free surface. 5e-4 leaves room for another platform's rounding, not for a tank
     // that sloshes (a 1 % bias in the wall pressure gives 1e-2).
     assert!(still < 5.0e-4, "kinetic energy {still:.2e} M g H at 1 s");
 
-    // The solves' cost and convergence: measured 22.2 density iterations per step (27
+    // The solves' cost and convergence: measured 22.6 density iterations per step (27
     // when expansion counted), the divergence solve's warm start alone meeting its 1e-3,
     // the most a density solve left 3.9e-4.
     let solves = backend.pressure_solves().expect("dfsph reports its solves");
@@ -119,10 +120,10 @@ fn dam_break_error(across: u32) -> (f64, u64) {
 fn dam_break_front_follows_martin_moyce_in_few_steps() {
     let (worst, steps) = dam_break_error(40);
     eprintln!("a/40: worst front error {:.2} % in {steps} steps", worst * 100.0);
-    // The weakly compressible test's bound (tests/dam_break.rs), 10 %: measured 6.97 % (the
+    // The weakly compressible test's bound (tests/dam_break.rs), 10 %: measured 6.98 % (the
     // weakly compressible scheme: 7.4 %), the gap to the experiment both schemes share.
     assert!(worst < 0.10, "front deviates from Martin & Moyce by {:.1} %", worst * 100.0);
-    // The point of the formulation. Measured 368 steps to T = 3.05 (0.164 s), where the
+    // The point of the formulation. Measured 374 steps to T = 3.05 (0.164 s), where the
     // weakly compressible example takes about 5 700: a step tied to the sound speed again
     // (a tenth of this one) fails.
     assert!(steps < 600, "{steps} steps");
@@ -266,8 +267,9 @@ fn gpu_follows_the_cpu_reference_on_the_dam_break() {
 /// The same comparison in 3-D: the slab of dam_break.toml at a/12 (1728 fluid particles,
 /// 6 layers in a periodic z: the 27-cell walk, the minimum image and the drift's wrap),
 /// to 0.025 s. The bounds are the 2-D test's, whose reasons do not depend on the dimension.
-/// Measured on lavapipe: the front within 9.0e-4 dx, the kinetic energy within 2.0e-3, the
-/// top speed within 7.9e-3, the same 10 steps (5.5e-4, 1.5e-3, 6.1e-3 before the solves
+/// Measured on lavapipe: the front within 9.6e-4 dx, the kinetic energy within 2.1e-3, the
+/// top speed within 1.08e-2, the same 10 steps (9.0e-4, 2.0e-3, 7.9e-3 with the CPU's
+/// gradients cached in f64; 5.5e-4, 1.5e-3, 6.1e-3 before the solves
 /// stopped on the compression).
 #[test]
 fn gpu_follows_the_cpu_reference_in_3d() {
