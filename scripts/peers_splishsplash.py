@@ -344,8 +344,15 @@ def main():
     ap.add_argument("--gpu", action="store_true", help="also run powder's GPU path")
     ap.add_argument("--closed-box", action="store_true",
                     help="the closed 3-D box (a = 0.5 m, spacing 0.02 m, to T = --T, default 2.5)")
+    ap.add_argument("--alternate", type=int, default=0, metavar="N",
+                    help="with --closed-box: only powder's dfsph and SPlisHSPlasH DFSPH, one after the other, N rounds, "
+                         "each round's ratio (a shared machine's speed drifts over minutes; alternating keeps it out)")
     args = ap.parse_args()
     box = args.closed_box
+    if args.alternate:
+        if not box:
+            sys.exit("peers_splishsplash: --alternate needs --closed-box")
+        return alternate(args.alternate, args.T if args.T is not None else 2.5)
     a = BOX_A if box else A
     big_t = args.T if args.T is not None else (2.5 if box else 2.0)
     until = big_t / math.sqrt(2 * G / a)
@@ -379,6 +386,30 @@ def main():
         print(f"NOT SANE (front more than {100 * SANE:g} % off Martin & Moyce, a broken set-up): " + ", ".join(broken))
         sys.exit(1)
     print(f"every front within {100 * SANE:g} % of Martin & Moyce")
+
+
+def alternate(rounds, big_t):
+    """powder's dfsph and SPlisHSPlasH DFSPH on the closed box, alternated `rounds` times:
+    each round's wall times and their ratio, then the range."""
+    until = big_t / math.sqrt(2 * G / BOX_A)
+    text = dfsph_text(closed_box_text(BOX_DX))
+    print(f"closed-box dam break, a = {BOX_A} m, spacing {BOX_DX} m, T = {big_t}: powder dfsph and SPlisHSPlasH DFSPH "
+          f"alternated, {rounds} rounds; machine: {os.cpu_count()} logical CPUs")
+    print()
+    ratios, lines = [], []
+    for k in range(rounds):
+        with tempfile.TemporaryDirectory() as d:
+            ours = powder_run("cpu", text, BOX_DX, until, Path(d), BOX_A, "powder cpu dfsph")
+            peer = splishsplash_run(4, None, 8, until, Path(d), True)
+        ratios.append(ours["wall"] / peer["wall"])
+        lines.append(f"| {k + 1} | {ours['wall']:.2f} | {ours['steps']} | {100 * ours['error']:.1f} % | {peer['wall']:.2f} | "
+                     f"{peer['steps']} | {100 * peer['error']:.1f} % | {ratios[-1]:.2f}x |")
+    # The table after the last round: SPlisHSPlasH prints its own timings after each run.
+    print("| round | powder dfsph wall s | steps | front error | SPlisHSPlasH DFSPH wall s | steps | front error | ratio |")
+    print("|---|---|---|---|---|---|---|---|")
+    print("\n".join(lines))
+    print()
+    print(f"powder dfsph takes {min(ratios):.2f}-{max(ratios):.2f}x SPlisHSPlasH DFSPH's wall time")
 
 
 def table(rows, until):
