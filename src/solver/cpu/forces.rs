@@ -129,7 +129,6 @@ fn pair_force(
     let mut f = if pressure { pressure_pair(params, dw, e, (vi, rho_i, p_i), (vj, rho_j, p_j), unlike) } else { [0.0; 3] };
     if viscous {
         let v = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
-        let denom = r * r + 0.01 * params.h * params.h;
         let lam = laminar_pair(params, dw, r, (vi, mu_i), (vj, mu_j));
         for a in 0..3 {
             f[a] += lam * v[a];
@@ -137,7 +136,7 @@ fn pair_force(
         // Artificial: only for approaching pairs.
         let vx = v[0] * d[0] + v[1] * d[1] + v[2] * d[2];
         if params.alpha > 0.0 && vx < 0.0 {
-            let mu_ij = params.h * vx / denom;
+            let mu_ij = params.h * vx / (r * r + 0.01 * params.h * params.h);
             let rho_bar = 0.5 * (rho_i + rho_j);
             let pi_ij = -params.alpha * params.c0 * mu_ij / rho_bar;
             let (mi, mj) = (rho_i * vi, rho_j * vj);
@@ -203,12 +202,12 @@ fn forces_chunk(
     // (no-slip) or the shift; otherwise the wall pairs are not walked at all.
     let pressure = params.dfsph.is_none();
     let walls_act = pressure || wall_viscous || params.riemann || shift.is_some();
-    let kernel = params.kernel();
-    let w_dx = kernel.w(params.dx);
-    let completeness = |k: usize| params.particle_mass(fluid.phi[k]) * fluid.sigma[k] / params.rest_density(fluid.phi[k]);
     if !pressure && !walls_act && params.alpha == 0.0 && params.mixture.is_none() {
         return laminar_chunk(params, fluid, first, list, acc);
     }
+    let kernel = params.kernel();
+    let w_dx = kernel.w(params.dx);
+    let completeness = |k: usize| params.particle_mass(fluid.phi[k]) * fluid.sigma[k] / params.rest_density(fluid.phi[k]);
     for (k, ai) in acc.iter_mut().enumerate() {
         let i = first + k;
         let xi = fluid.pos[i];
