@@ -139,7 +139,7 @@ fn begin(kind: u32, tolerance: f32) {
 // A solve starts (one invocation): the density solve, before the drift.
 @compute @workgroup_size(256)
 fn begin_density(@builtin(local_invocation_index) t: u32) {
-    if (t == 0u) { begin(0u, P.dfsph_density_error); }
+    if (t == 0u) { begin(0u, clock.density_tolerance); }
 }
 
 // The divergence solve, after the drift and the new density.

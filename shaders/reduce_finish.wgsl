@@ -61,6 +61,20 @@ fn dfsph_dt(speed: f32, accel: f32) -> f32 {
     return dt;
 }
 
+// The density solve's tolerance for a step of `dt` (mirrors dfsph::density_tolerance): where
+// the viscous limit sets the step, the setting times dt over the flow's step (cfl dx / max |v|
+// and gravity's 0.25 sqrt(h / |g|)), at most the setting; elsewhere the setting.
+fn density_tolerance(dt: f32, speed: f32, accel: f32) -> f32 {
+    if (P.nu <= 0.0 || dfsph_dt(speed, accel) < 0.125 * P.h * P.h / P.nu) { return P.dfsph_density_error; }
+    var flow = 3.4028234e38;
+    var limited = false;
+    let g = length(P.gravity.xyz);
+    if (speed > 0.0) { flow = P.dfsph_cfl_dx / speed; limited = true; }
+    if (g > 0.0) { flow = min(flow, 0.25 * sqrt(P.h / g)); limited = true; }
+    if (!limited) { return P.dfsph_density_error; }
+    return P.dfsph_density_error * min(dt / flow, 1.0);
+}
+
 fn advance_clock(t: u32, dfsph: bool) {
     let r = sh[0];
     result[0] = r;
@@ -81,6 +95,7 @@ fn advance_clock(t: u32, dfsph: bool) {
     }
     c.dt = dt;
     c.speed_max = r.speed_max;
+    if (dfsph) { c.density_tolerance = density_tolerance(dt, r.speed_max, r.accel_max); }
     if (dt > 0.0) {
         c.remaining = c.remaining - dt;
         c.elapsed = c.elapsed + dt;

@@ -240,6 +240,59 @@ fn a_solve_stopped_short_is_reported() {
     }
 }
 
+/// A viscous film on a gentle slope, released at rest (2-D, periodic along the slope):
+/// nu = 1e-3 m^2/s (glycerol), 1 cm deep at H/40, g sin(theta) = 0.0981 m/s^2 along x
+/// (0.57 degrees). Its step is the viscous limit 0.125 h^2 / nu = 1.3e-5 s, a hundredth of
+/// the flow's (the body-force limit 0.25 sqrt(h / g) = 1.4e-3 s), for 1516 steps to 0.02 s.
+const FILM: &str = r#"
+name = "film"
+[domain]
+dimensions = 2
+min = [0.0, 0.0]
+max = [0.01, 0.02]
+periodic = [true, false]
+[gravity]
+vector = [0.0981, -9.81]
+[material]
+density = 1000.0
+viscosity = 1.0e-3
+[[fluid]]
+min = [0.0, 0.0]
+max = [0.01, 0.01]
+[walls]
+slip = "no-slip"
+[resolution]
+spacing = 0.00025
+[numerics]
+kernel = "wendland-c2"
+smoothing_ratio = 1.3
+formulation = "dfsph"
+[output]
+end_time = 0.02
+frame_every = 0.02
+"#;
+
+#[test]
+fn a_step_cut_short_by_viscosity_does_not_kick_the_particles() {
+    // No particle can be faster than free acceleration along the slope, g sin(theta) t
+    // (viscosity and the wall only slow it): 2.0 mm/s at 0.02 s. The bound is five times
+    // that. Measured: 6.9e-3 m/s on the CPU reference, 4.6e-3 on lavapipe (a jitter is
+    // left: a fixed density_error = 1e-6 gave 2.0e-3 in the log every 0.01 s). With the
+    // density solve's tolerance
+    // the same at every step (1e-4, counted per step), a compression it let build up over
+    // many short steps came out in one and the top speed reached 1.27 m/s
+    // (dfsph::density_tolerance).
+    let res = resolve(FILM, &Overrides::default());
+    let (g_along, end) = (0.0981, 0.02);
+    for which in [Which::Cpu, Which::Gpu] {
+        let mut b = backend(which, &res);
+        let samples = curves(b.as_mut(), 8, end / 8.0);
+        let top = samples.iter().map(|s| s.2).fold(0.0, f64::max);
+        eprintln!("{which:?}: top speed {top:.3e} m/s over {} steps", samples.iter().map(|s| s.3).sum::<u32>());
+        assert!(top < 5.0 * g_along * end, "{which:?}: a particle at {top} m/s where the film can reach {} m/s", g_along * end);
+    }
+}
+
 /// Front, kinetic energy and top speed of `backend` after each of `samples` intervals of
 /// `every` s, and the steps each interval took.
 fn curves(backend: &mut dyn Backend, samples: usize, every: f64) -> Vec<(f64, f64, f64, u32)> {

@@ -147,7 +147,7 @@ fn sph_params_match_gpu_params() {
 #[test]
 fn clock_matches_gpu_clock() {
     let rust = rust_layout!(GpuClock {
-        remaining, elapsed, dt, last_dt, steps, fail_code, fail_id, fail_steps, t0, speed_max, _pad1, _pad2,
+        remaining, elapsed, dt, last_dt, steps, fail_code, fail_id, fail_steps, t0, speed_max, density_tolerance, _pad2,
     });
     assert_same_layout("Clock", wgsl_layout(&pass_module(KernelKind::WendlandC2, "forces"), "Clock"), rust);
 }

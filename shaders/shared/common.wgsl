@@ -104,7 +104,7 @@ struct Clock {
     fail_steps: u32,
     t0: f32,        // simulation time at the start of the batch
     speed_max: f32, // the step's largest fluid speed (reduce_finish; the particle shift)
-    _pad1: u32,
+    density_tolerance: f32, // the density solve's for this step (reduce_finish, dfsph::density_tolerance)
     _pad2: u32,
 }
 

@@ -90,18 +90,21 @@ pub struct PressureSolves {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SolveTally {
     pub iterations: u64,
-    /// Solves that stopped at `max_iterations` with their error above the tolerance.
+    /// Solves that stopped at `max_iterations` with their error above their step's
+    /// tolerance.
     pub unconverged: u64,
-    /// The largest error a solve stopped at, and the tolerance it aimed at (relative).
+    /// The largest error a solve stopped at, and the tolerance set (relative; a step
+    /// shorter than the flow's aims tighter, `dfsph::density_tolerance`).
     pub error_max: f64,
     pub tolerance: f64,
 }
 
 impl SolveTally {
-    /// Counts one solve that stopped with `iterations` done and `error` left.
-    pub fn add(&mut self, iterations: u32, error: f64) {
+    /// Counts one solve that stopped with `iterations` done and `error` left, aiming at
+    /// `tolerance`.
+    pub fn add(&mut self, iterations: u32, error: f64, tolerance: f64) {
         self.iterations += iterations as u64;
-        self.unconverged += (error > self.tolerance) as u64;
+        self.unconverged += (error > tolerance) as u64;
         self.error_max = self.error_max.max(error);
     }
 }

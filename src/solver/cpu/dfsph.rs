@@ -413,15 +413,54 @@ fn conjugate_gradients(
 /// The density solve: the pressure that brings the predicted density
 /// rho*_i = rho_i + dt D rho_i/Dt to rest inside the fluid; `vel` is the predicted
 /// velocity (every other force applied) and leaves with the pressure's kick.
-pub fn density_solve(params: &Params, settings: &DfsphSettings, sys: &System, dt: f64, vel: &mut [[f64; 3]], pi: &mut [f64], scratch: &mut Scratch) -> Solve {
+/// `tolerance` is the step's ([`density_tolerance`]).
+#[allow(clippy::too_many_arguments)]
+pub fn density_solve(params: &Params, settings: &DfsphSettings, tolerance: f64, sys: &System, dt: f64, vel: &mut [[f64; 3]], pi: &mut [f64], scratch: &mut Scratch) -> Solve {
     let offset = |i: usize| sys.rho[i] / params.rho0 - 1.0;
-    solve(params, sys, dt, (settings.density_error, settings.max_iterations), offset, vel, pi, scratch)
+    solve(params, sys, dt, (tolerance, settings.max_iterations), offset, vel, pi, scratch)
 }
 
 /// The divergence solve: the pressure that makes D rho_i/Dt zero inside the fluid (the
 /// error is dt D rho_i/Dt / rho0).
 pub fn divergence_solve(params: &Params, settings: &DfsphSettings, sys: &System, dt: f64, vel: &mut [[f64; 3]], pi: &mut [f64], scratch: &mut Scratch) -> Solve {
     solve(params, sys, dt, (settings.divergence_error, settings.max_iterations), |_| 0.0, vel, pi, scratch)
+}
+
+/// The density solve's tolerance for a step of `dt`: where the viscous limit sets the step,
+/// `density_error` times dt over the flow's own step, the advective cfl dx / max |v| or
+/// gravity's 0.25 sqrt(h / |g|) (whichever is shorter), at most `density_error` itself;
+/// elsewhere `density_error`. The tolerance is a mean compression per step, and a solve
+/// takes what it leaves out within one step: where the viscous limit makes the step much
+/// shorter than the flow's, a compression the tolerance lets build up over many steps
+/// comes out in one, and kicks the particles that carry it by about e h / dt.
+///
+/// Measured on a viscous film (tests/dfsph.rs: nu = 1e-3 m^2/s, 1 cm deep on a 0.57
+/// degree slope, H/40, dt = 1.3e-5 s against a flow step of 1.4e-3 s; no particle can be
+/// faster than g sin(theta) t = 2 mm/s at 0.02 s), the fastest particle by 0.02 s in the
+/// log's diagnostics (every 0.01 s): with a fixed tolerance of 1e-4 1.35 m/s, 1e-5 7.7
+/// mm/s, 3e-6 3.1 mm/s, 1e-6 2.0 mm/s; with this one 2.6 mm/s. The test samples every 2.5
+/// ms and sees 6.9 mm/s (1.27 m/s at a fixed 1e-4; the GPU path 4.6 mm/s). The flow's step
+/// taken from the largest acceleration instead of gravity (as the step limit takes it)
+/// gave 4.7 and 9.9 mm/s: the jittering particles' own accelerations shortened it and
+/// loosened the tolerance. Where the viscosity does not set the step (the dam break, the
+/// closed box, the tank) the runs are the same bits as before. Applied at every step, it
+/// also tightened the steps that an output time or an impact shortens (by up to 2 times):
+/// the GPU's tank then stopped more than 1 % of its density solves short in f32.
+pub fn density_tolerance(params: &Params, settings: &DfsphSettings, dt: f64, max_speed: f64, max_accel: f64) -> f64 {
+    let viscous = if params.nu_max > 0.0 { 0.125 * params.h * params.h / params.nu_max } else { f64::INFINITY };
+    if dfsph_dt(params, settings, max_speed, max_accel) < viscous {
+        return settings.density_error;
+    }
+    let mut flow = f64::INFINITY;
+    if max_speed > 0.0 {
+        flow = settings.cfl * params.dx / max_speed;
+    }
+    let g = params.gravity;
+    let g = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+    if g > 0.0 {
+        flow = flow.min(0.25 * (params.h / g).sqrt());
+    }
+    if flow.is_finite() { settings.density_error * (dt / flow).min(1.0) } else { settings.density_error }
 }
 
 /// The step the flow allows: cfl dx / max |v|, the body-force limit 0.25 sqrt(h / |a|)

@@ -336,7 +336,7 @@ impl CpuSolver {
                     gradients: &df.gradients,
                 };
                 let done = dfsph::divergence_solve(prm, &df.settings, &sys, dt, &mut self.vel, &mut df.pi_divergence, &mut df.scratch);
-                df.solves.divergence.add(done.iterations, done.error);
+                df.solves.divergence.add(done.iterations, done.error, df.settings.divergence_error);
             }
             // The step's pressure, both solves', for the record and the walls.
             self.p.par_iter_mut().zip(&self.rho).zip(df.pi_density.par_iter().zip(&df.pi_divergence)).for_each(|((p, &rho), (&a, &b))| {
@@ -457,8 +457,9 @@ impl CpuSolver {
             lists: &self.lists,
             gradients: &df.gradients,
         };
-        let done = dfsph::density_solve(&self.params, &df.settings, &sys, dt, &mut self.vel, &mut df.pi_density, &mut df.scratch);
-        df.solves.density.add(done.iterations, done.error);
+        let tolerance = dfsph::density_tolerance(&self.params, &df.settings, dt, r.speed_max, r.accel_max);
+        let done = dfsph::density_solve(&self.params, &df.settings, tolerance, &sys, dt, &mut self.vel, &mut df.pi_density, &mut df.scratch);
+        df.solves.density.add(done.iterations, done.error, tolerance);
         df.solves.steps += 1;
         self.clock.mark("dfsph_density");
         integrate::drift(&self.params, dt, &mut self.pos, &self.vel);

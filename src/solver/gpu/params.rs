@@ -226,7 +226,8 @@ pub struct GpuClock {
     pub t0: f32,
     /// The step's largest fluid speed (the particle shift's scale).
     pub speed_max: f32,
-    pub _pad1: u32,
+    /// The density solve's tolerance for this step (`dfsph::density_tolerance`).
+    pub density_tolerance: f32,
     pub _pad2: u32,
 }
 

@@ -542,10 +542,10 @@ impl GpuSolver {
             let divergence = self.encode_evaluate_dfsph(&mut enc, true)?;
             self.submit(enc)?;
             let df = self.dfsph.as_mut().expect("dfsph passes");
-            df.solves.density.add(density.total, density.error as f64);
+            df.solves.density.add(density.total, density.error as f64, density.tolerance as f64);
             df.solves.steps += 1;
             if let Some(d) = divergence {
-                df.solves.divergence.add(d.total, d.error as f64);
+                df.solves.divergence.add(d.total, d.error as f64, d.tolerance as f64);
             }
         }
         Ok(())
