@@ -31,7 +31,7 @@ fn fold(t: u32) {
 fn dt_limit(speed: f32, accel: f32) -> f32 {
     var dt = P.cfl * P.h / (P.c_max + speed);
     if (accel > 0.0) { dt = min(dt, 0.25 * sqrt(P.h / accel)); }
-    if (P.nu > 0.0) { dt = min(dt, 0.125 * P.h * P.h / P.nu); }
+    if (P.nu > 0.0) { dt = min(dt, viscous_dt()); }
     if (P.kappa > 0.0) { dt = min(dt, 0.125 * P.h * P.h / P.kappa); }
     return dt;
 }
@@ -48,6 +48,11 @@ fn finish_diag(@builtin(local_invocation_index) t: u32) {
     if (t == 0u) { result[0] = sh[0]; }
 }
 
+// The explicit viscosity's step limit 0.125 h^2 / nu (mirrors dfsph::viscous_dt; P.nu > 0).
+fn viscous_dt() -> f32 {
+    return 0.125 * P.h * P.h / P.nu;
+}
+
 // The divergence-free formulation's step from the flow (mirrors dfsph::dfsph_dt): cfl dx /
 // max |v|, the body-force limit 0.25 sqrt(h / |a|) and the viscous 0.125 h^2 / nu; at rest
 // with nothing acting, cfl h / c0.
@@ -56,16 +61,17 @@ fn dfsph_dt(speed: f32, accel: f32) -> f32 {
     var limited = false;
     if (speed > 0.0) { dt = P.dfsph_cfl_dx / speed; limited = true; }
     if (accel > 0.0) { dt = min(dt, 0.25 * sqrt(P.h / accel)); limited = true; }
-    if (P.nu > 0.0) { dt = min(dt, 0.125 * P.h * P.h / P.nu); limited = true; }
+    if (P.nu > 0.0) { dt = min(dt, viscous_dt()); limited = true; }
     if (!limited) { dt = P.dfsph_rest_dt; }
     return dt;
 }
 
 // The density solve's tolerance for a step of `dt` (mirrors dfsph::density_tolerance): where
 // the viscous limit sets the step, the setting times dt over the flow's step (cfl dx / max |v|
-// and gravity's 0.25 sqrt(h / |g|)), at most the setting; elsewhere the setting.
-fn density_tolerance(dt: f32, speed: f32, accel: f32) -> f32 {
-    if (P.nu <= 0.0 || dfsph_dt(speed, accel) < 0.125 * P.h * P.h / P.nu) { return P.dfsph_density_error; }
+// and gravity's 0.25 sqrt(h / |g|)), at most the setting; elsewhere the setting. `limit` is
+// the step's limit (dfsph_dt), `dt` the step taken.
+fn density_tolerance(dt: f32, limit: f32, speed: f32) -> f32 {
+    if (P.nu <= 0.0 || limit < viscous_dt()) { return P.dfsph_density_error; }
     var flow = 3.4028234e38;
     var limited = false;
     let g = length(P.gravity.xyz);
@@ -80,6 +86,7 @@ fn advance_clock(t: u32, dfsph: bool) {
     result[0] = r;
     var c = clock;
     var dt = 0.0;
+    var limit = 0.0;
     if (c.fail_code == 0u) {
         if (r.bad_code != 0u) {
             c.fail_code = r.bad_code;
@@ -87,7 +94,8 @@ fn advance_clock(t: u32, dfsph: bool) {
             c.fail_steps = c.steps;
         } else if (c.remaining > 0.0) {
             if (dfsph) {
-                dt = next_dt(c.remaining, dfsph_dt(r.speed_max, r.accel_max));
+                limit = dfsph_dt(r.speed_max, r.accel_max);
+                dt = next_dt(c.remaining, limit);
             } else {
                 dt = next_dt(c.remaining, dt_limit(r.speed_max, r.accel_max));
             }
@@ -95,7 +103,7 @@ fn advance_clock(t: u32, dfsph: bool) {
     }
     c.dt = dt;
     c.speed_max = r.speed_max;
-    if (dfsph) { c.density_tolerance = density_tolerance(dt, r.speed_max, r.accel_max); }
+    if (dfsph) { c.density_tolerance = density_tolerance(dt, limit, r.speed_max); }
     if (dt > 0.0) {
         c.remaining = c.remaining - dt;
         c.elapsed = c.elapsed + dt;

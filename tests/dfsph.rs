@@ -278,10 +278,9 @@ fn a_step_cut_short_by_viscosity_does_not_kick_the_particles() {
     // (viscosity and the wall only slow it): 2.0 mm/s at 0.02 s. The bound is five times
     // that. Measured: 6.9e-3 m/s on the CPU reference, 4.6e-3 on lavapipe (a jitter is
     // left: a fixed density_error = 1e-6 gave 2.0e-3 in the log every 0.01 s). With the
-    // density solve's tolerance
-    // the same at every step (1e-4, counted per step), a compression it let build up over
-    // many short steps came out in one and the top speed reached 1.27 m/s
-    // (dfsph::density_tolerance).
+    // density solve's tolerance the same at every step (1e-4, counted per step), a
+    // compression it let build up over many short steps came out in one and the top speed
+    // reached 1.27 m/s (dfsph::density_tolerance).
     let res = resolve(FILM, &Overrides::default());
     let (g_along, end) = (0.0981, 0.02);
     for which in [Which::Cpu, Which::Gpu] {

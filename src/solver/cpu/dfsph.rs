@@ -446,9 +446,9 @@ pub fn divergence_solve(params: &Params, settings: &DfsphSettings, sys: &System,
 /// closed box, the tank) the runs are the same bits as before. Applied at every step, it
 /// also tightened the steps that an output time or an impact shortens (by up to 2 times):
 /// the GPU's tank then stopped more than 1 % of its density solves short in f32.
-pub fn density_tolerance(params: &Params, settings: &DfsphSettings, dt: f64, max_speed: f64, max_accel: f64) -> f64 {
-    let viscous = if params.nu_max > 0.0 { 0.125 * params.h * params.h / params.nu_max } else { f64::INFINITY };
-    if dfsph_dt(params, settings, max_speed, max_accel) < viscous {
+/// `limit` is the step's limit ([`dfsph_dt`]), `dt` the step taken (at most `limit`).
+pub fn density_tolerance(params: &Params, settings: &DfsphSettings, dt: f64, limit: f64, max_speed: f64) -> f64 {
+    if limit < viscous_dt(params) {
         return settings.density_error;
     }
     let mut flow = f64::INFINITY;
@@ -473,14 +473,17 @@ pub fn dfsph_dt(params: &Params, settings: &DfsphSettings, max_speed: f64, max_a
     if max_accel > 0.0 {
         dt = dt.min(0.25 * (params.h / max_accel).sqrt());
     }
-    if params.nu_max > 0.0 {
-        dt = dt.min(0.125 * params.h * params.h / params.nu_max);
-    }
+    dt = dt.min(viscous_dt(params));
     if !dt.is_finite() {
         // At rest with nothing acting: a step of the flow's own scale, h / (cfl c0).
         dt = settings.cfl * params.h / params.c0;
     }
     dt
+}
+
+/// The explicit viscosity's step limit 0.125 h^2 / nu (infinite without viscosity).
+fn viscous_dt(params: &Params) -> f64 {
+    if params.nu_max > 0.0 { 0.125 * params.h * params.h / params.nu_max } else { f64::INFINITY }
 }
 
 /// The walls' hydrostatic rise, pi_w - pi_i = g . (x_w - x_i) / rho0, as a push per unit dt

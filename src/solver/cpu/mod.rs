@@ -445,7 +445,8 @@ impl CpuSolver {
     /// factors, divergence solve, every other force (in `evaluate`).
     fn step_dfsph(&mut self, remaining: f64, r: &Reduction) -> f64 {
         let df = self.dfsph.as_mut().expect("dfsph state");
-        let dt = Params::next_dt(remaining, dfsph::dfsph_dt(&self.params, &df.settings, r.speed_max, r.accel_max));
+        let limit = dfsph::dfsph_dt(&self.params, &df.settings, r.speed_max, r.accel_max);
+        let dt = Params::next_dt(remaining, limit);
         if dt <= 0.0 {
             return 0.0;
         }
@@ -457,7 +458,7 @@ impl CpuSolver {
             lists: &self.lists,
             gradients: &df.gradients,
         };
-        let tolerance = dfsph::density_tolerance(&self.params, &df.settings, dt, r.speed_max, r.accel_max);
+        let tolerance = dfsph::density_tolerance(&self.params, &df.settings, dt, limit, r.speed_max);
         let done = dfsph::density_solve(&self.params, &df.settings, tolerance, &sys, dt, &mut self.vel, &mut df.pi_density, &mut df.scratch);
         df.solves.density.add(done.iterations, done.error, tolerance);
         df.solves.steps += 1;
