@@ -97,6 +97,31 @@ fn tank_at_rest(which: Which) {
     assert!(solves.density.unconverged * 100 <= solves.steps, "{solves:?}");
 }
 
+/// The tank of [`tank_at_rest`] twice as fine (H/80, 6 400 particles), to 0.5 s: still
+/// water, so its fastest particle should stay near the H/40 tank's (0.096 m/s, a jitter
+/// that starts at the free surface). The bound is twice that, 0.2 sqrt(g H) = 0.2 m/s; the
+/// weakly compressible scheme (the example's own numerics) holds the same tank at H/80
+/// with 0.0998 m/s at most.
+///
+/// Ignored because it fails today, so that the defect is one command away:
+/// `cargo test --release --test integration -- dfsph::tank_at_rest_holds_at_h_over_80
+/// --ignored --nocapture`. Measured (CPU reference, defaults): H/60 1.52 m/s at 0.115 s;
+/// H/80 diverges at 0.34 s. Neither more active-set passes (50 instead of 4: 7 m/s) nor
+/// starting every solve with every particle inside the fluid free changes that.
+#[test]
+#[ignore = "fails today: the divergence-free solve does not hold a tank at rest finer than H/40 (README, \"An incompressible solve\")"]
+fn tank_at_rest_holds_at_h_over_80() {
+    let text = tank(&[("spacing = 0.0025 ", "spacing = 0.00125 "), ("end_time = 1.0", "end_time = 0.5")]);
+    let res = resolve(&text, &Overrides::default());
+    assert_eq!(res.fluid_particles, 6400, "the edits missed the scene");
+    let dir = tempfile::tempdir().unwrap();
+    let diags = run_to_log(Which::Cpu, &res, &text, dir.path(), "tank80").diagnostics().unwrap();
+    let fastest = diags.iter().map(|d| d.max_speed).fold(0.0, f64::max);
+    eprintln!("H/80: fastest particle {fastest:.4} m/s");
+    let bound = 0.2 * (9.81f64 * 0.1).sqrt();
+    assert!(fastest < bound, "a tank at rest reached {fastest:.3} m/s (bound {bound:.3})");
+}
+
 /// The largest front error (x/a against Martin & Moyce, gate shift applied) over their
 /// points up to T = 3, and the run's steps.
 fn dam_break_error(across: u32) -> (f64, u64) {
@@ -214,7 +239,7 @@ fn a_run_that_diverges_stops_with_its_own_advice_and_a_readable_log() {
         let text = scene_text("dam_break_2d_dfsph.toml", &[("spacing = 0.00142875", "spacing = 0.0028575"), ("formulation = \"dfsph\"", "formulation = \"dfsph\"\nmax_speed = 0.5")]);
         std::fs::write(dir.path().join("s.toml"), text).unwrap();
         let o = powder(dir.path(), &["simulate", "s.toml", "-o", "s.mcap", "--backend", backend, "-q"]);
-        assert_fails(&o, 1, &["diverged at step", "numerics.max_speed", "numerics.dfsph.cfl (now 0.4)"]);
+        assert_fails(&o, 1, &["diverged at step", "numerics.max_speed", "numerics.dfsph.cfl (now 0.4)", "numerics.formulation = \"powder\""]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!err.contains("sound_speed_factor") && !err.contains("artificial_viscosity"), "{backend}: advice for another formulation: {err}");
         let log = powder::record::LogReader::open(&dir.path().join("s.mcap")).unwrap();

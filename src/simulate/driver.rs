@@ -233,7 +233,7 @@ fn diverged(res: &Resolved, step: u64, t: f64, f: Failure, r: &crate::solver::Re
     // What to change is the formulation's own step and pressure settings.
     let advice = match &p.dfsph {
         Some(d) => format!(
-            "Try a smaller numerics.dfsph.cfl (now {}), a smaller numerics.dfsph.density_error (now {:e}) or more numerics.dfsph.max_iterations (now {})",
+            "Try a smaller numerics.dfsph.cfl (now {}), a smaller numerics.dfsph.density_error (now {:e}), more numerics.dfsph.max_iterations (now {}) or, at a resolution finer than about 40 particles over the fluid's depth, where the solve does not yet hold a tank at rest, the weakly compressible default (numerics.formulation = \"powder\")",
             d.cfl, d.density_error, d.max_iterations
         ),
         None => format!(
