@@ -106,8 +106,10 @@ fn tank_at_rest(which: Which) {
 /// Ignored because it fails today, so that the defect is one command away:
 /// `cargo test --release --test integration -- dfsph::tank_at_rest_holds_at_h_over_80
 /// --ignored --nocapture`. Measured (CPU reference, defaults): H/60 1.52 m/s at 0.115 s;
-/// H/80 diverges at 0.34 s. Neither more active-set passes (50 instead of 4: 7 m/s) nor
-/// starting every solve with every particle inside the fluid free changes that.
+/// H/80 diverges at 0.34 s. None of these cures it (README, "An incompressible solve"):
+/// tighter tolerances, 1 000 iterations, 50 active-set passes, every particle inside the
+/// fluid free at a solve's start, no clamping, half or no warm start, two iterations at
+/// least per solve.
 #[test]
 #[ignore = "fails today: the divergence-free solve does not hold a tank at rest finer than H/40 (README, \"An incompressible solve\")"]
 fn tank_at_rest_holds_at_h_over_80() {
