@@ -109,7 +109,11 @@ fn tank_at_rest(which: Which) {
 /// H/80 diverges at 0.34 s. None of these cures it (README, "An incompressible solve"):
 /// tighter tolerances, 1 000 iterations, 50 active-set passes, every particle inside the
 /// fluid free at a solve's start, no clamping, half or no warm start, two iterations at
-/// least per solve.
+/// least per solve. The step decides it both ways (docs/performance.md, "The `dfsph` tank
+/// at rest against its time step"): a body-force factor of 0.1 in place of 0.25 held this
+/// tank (0.112 m/s), and H/120 and H/160 too (not H/200), but a step whose surface wave
+/// sqrt(g H) crosses more than about 1.8 dx fails, and shorter steps hold less well as they
+/// multiply (a wave CFL of 0.4 failed at H/120), so no fixed rule was kept.
 #[test]
 #[ignore = "fails today: the divergence-free solve does not hold a tank at rest finer than H/40 (README, \"An incompressible solve\")"]
 fn tank_at_rest_holds_at_h_over_80() {
