@@ -113,7 +113,9 @@ fn tank_at_rest(which: Which) {
 /// at rest against its time step"): a body-force factor of 0.1 in place of 0.25 held this
 /// tank (0.112 m/s), and H/120 and H/160 too (not H/200), but a step whose surface wave
 /// sqrt(g H) crosses more than about 1.8 dx fails, and shorter steps hold less well as they
-/// multiply (a wave CFL of 0.4 failed at H/120), so no fixed rule was kept.
+/// multiply (a wave CFL of 0.4 failed at H/120), so no fixed rule was kept. Those fail
+/// because the solves stop short: the wave CFL of 0.4 with a density error of 1e-6 and
+/// 1 000 iterations held H/40 to H/160, at 6-7 times the wall time.
 #[test]
 #[ignore = "fails today: the divergence-free solve does not hold a tank at rest finer than H/40 (README, \"An incompressible solve\")"]
 fn tank_at_rest_holds_at_h_over_80() {
